@@ -1,0 +1,282 @@
+"""A fast Gymnasium environment over a dm_control suite domain.
+
+dm_control's ``control.Environment`` spends most of a step in Python: named indexing,
+observation dictionaries, ``TimeStep`` objects, numpy reward arithmetic on scalars. This
+base class keeps dm_control's ``Physics`` (model loading, rendering) and its ``Task`` (the
+episode initialisation, so resets draw the same random state for the same seed), but steps
+MuJoCo directly on the raw ``MjModel``/``MjData`` with precomputed indices and computes
+rewards on Python floats. Outputs are identical to dm_control's within float64 rounding.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+from mompo_envs.rewards import check_margin
+
+_OBS_DTYPES = (np.float32, np.float64)
+
+
+def _ensure_headless_gl() -> None:
+    """Pick a headless OpenGL backend when none is configured and no display exists.
+
+    dm_control otherwise tries GLFW first, which fails without a display.
+    """
+    if "MUJOCO_GL" not in os.environ and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ["MUJOCO_GL"] = "egl"
+
+
+class PhysicsErrorInfo(str):
+    """The text of a MuJoCo warning that ended an episode (stored in ``info['physics_error']``)."""
+
+
+class DmControlEnv(gym.Env, EzPickle):
+    """Shared machinery of the suite's environments; see the subclasses for the user manual.
+
+    Subclasses define ``_build`` (create physics and the dm_control task used for resets),
+    ``_write_observation`` (fill ``self._obs64``), ``_reward`` (return reward and factors)
+    and optionally ``_terminated``.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 40}
+    #: (name, size) of each observation field, in dm_control's order.
+    observation_fields: ClassVar[tuple[tuple[str, int], ...]] = ()
+
+    def __init__(
+        self,
+        *,
+        render_mode: str | None = None,
+        width: int = 320,
+        height: int = 240,
+        camera_id: int | str = 0,
+        flat_observation: bool = True,
+        obs_dtype: Any = np.float32,
+        **kwargs: Any,
+    ) -> None:
+        if kwargs:
+            raise TypeError(
+                f"{type(self).__name__} got unexpected keyword argument(s) {sorted(kwargs)}; "
+                f"allowed: {sorted(self.allowed_kwargs())}"
+            )
+        EzPickle.__init__(
+            self,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_id=camera_id,
+            flat_observation=flat_observation,
+            obs_dtype=obs_dtype,
+            **self._task_kwargs(),
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        for name, value in (("width", width), ("height", height)):
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value <= 0:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if not isinstance(flat_observation, (bool, np.bool_)):
+            raise TypeError(f"flat_observation must be a bool, got {flat_observation!r}")
+        try:
+            dtype = np.dtype(obs_dtype)
+        except TypeError:
+            raise TypeError(f"obs_dtype must be np.float32 or np.float64, got {obs_dtype!r}") from None
+        if dtype not in [np.dtype(d) for d in _OBS_DTYPES]:
+            raise ValueError(f"obs_dtype must be np.float32 or np.float64, got {obs_dtype!r}")
+
+        self.render_mode = render_mode
+        self.width, self.height, self.camera_id = int(width), int(height), camera_id
+        self.flat_observation = bool(flat_observation)
+        self.obs_dtype = dtype
+        self._viewer = None
+        self._closed = False
+
+        _ensure_headless_gl()
+        self._build()  # sets self.physics, self._task
+        self._model = self.physics.model.ptr
+        self._data = self.physics.data.ptr
+        self._ctrl = self._data.ctrl  # a view: writing it sets the control
+        # Counts of MuJoCo warnings (a view). A step that raises any count hit a PhysicsError.
+        self._warnings = self.physics.data.warning.number
+        self._n_sub_steps = int(round(self.control_timestep / self._model.opt.timestep))
+        nu = self._model.nu
+        low = self._model.actuator_ctrlrange[:, 0].astype(np.float32)
+        high = self._model.actuator_ctrlrange[:, 1].astype(np.float32)
+        self.action_space = spaces.Box(low, high, shape=(nu,), dtype=np.float32)
+        self._action_shape = (nu,)
+
+        self._obs_size = sum(size for _, size in self.observation_fields)
+        self._obs64 = np.zeros(self._obs_size, dtype=np.float64)
+        self._slices = {}
+        start = 0
+        for name, size in self.observation_fields:
+            self._slices[name] = slice(start, start + size)
+            start += size
+        if self.flat_observation:
+            self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self._obs_size,), dtype=dtype)
+        else:
+            self.observation_space = spaces.Dict(
+                {name: spaces.Box(-np.inf, np.inf, shape=(size,), dtype=dtype) for name, size in self.observation_fields}
+            )
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_timestep}
+        self._random = None  # numpy RandomState shared with the dm_control task
+        self._needs_reset = True
+
+    # ------------------------------------------------------------------ subclass hooks
+    control_timestep: ClassVar[float] = 0.025
+
+    def _task_kwargs(self) -> dict[str, Any]:
+        """The subclass's own keyword arguments, for pickling."""
+        return {}
+
+    @classmethod
+    def allowed_kwargs(cls) -> set[str]:
+        return {"render_mode", "width", "height", "camera_id", "flat_observation", "obs_dtype"}
+
+    def _build(self) -> None:
+        raise NotImplementedError
+
+    def _write_observation(self) -> None:
+        raise NotImplementedError
+
+    def _reward(self) -> tuple[float, dict[str, float]]:
+        raise NotImplementedError
+
+    def _terminated(self) -> bool:
+        return False
+
+    def _initialize_episode(self) -> None:
+        """Set the initial state; default: the dm_control task's own ``initialize_episode``."""
+        self._task.initialize_episode(self.physics)
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def _observation(self):
+        self._write_observation()
+        if self.flat_observation:
+            return self._obs64.astype(self.obs_dtype)
+        return {name: self._obs64[sl].astype(self.obs_dtype) for name, sl in self._slices.items()}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if self._closed:
+            raise RuntimeError(f"{type(self).__name__} was closed; make a new environment")
+        if seed is not None or self._random is None:
+            # reset(seed=s) reproduces dm_control's suite.load(..., task_kwargs={"random": s}).
+            task_seed = seed if seed is not None else int(self.np_random.integers(2**31 - 1))
+            self._random = np.random.RandomState(task_seed)
+            self._task._random = self._random
+        with self.physics.reset_context():
+            self._initialize_episode()
+        self._needs_reset = False
+        return self._observation(), {}
+
+    def step(self, action):
+        if self._needs_reset:
+            raise gym.error.ResetNeeded("Call reset() before step(): the episode has ended or never started.")
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self._action_shape:
+            action = self._check_action_shape(action)
+        np.copyto(self._ctrl, action)
+        warnings_before = self._warnings.tobytes()
+        m, d = self._model, self._data
+        # dm_control's legacy step: finish the step begun by the last mj_step1, then keep
+        # position/velocity-dependent quantities up to date for the observation.
+        mujoco.mj_step2(m, d)
+        if self._n_sub_steps > 1:
+            mujoco.mj_step(m, d, self._n_sub_steps - 1)
+        mujoco.mj_step1(m, d)
+        if self._warnings.tobytes() != warnings_before:
+            return self._physics_error()
+        obs = self._observation()
+        reward, info = self._reward()
+        terminated = self._terminated()
+        if terminated:
+            self._needs_reset = True
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, False, info
+
+    def _check_action_shape(self, action: np.ndarray) -> np.ndarray:
+        if action.size == self._action_shape[0] and action.ndim <= 2:
+            return action.reshape(self._action_shape)
+        raise ValueError(
+            f"{type(self).__name__}: action has shape {action.shape}, expected {self._action_shape} "
+            f"(the action space is {self.action_space})"
+        )
+
+    def _physics_error(self):
+        names = [name for name, count in zip(mujoco.mjtWarning.__members__, self._warnings, strict=False) if count > 0]
+        message = PhysicsErrorInfo(
+            f"MuJoCo physics became invalid ({', '.join(names)}); the episode was ended. "
+            f"Last control: {np.array2string(self._ctrl, precision=3)}"
+        )
+        self._needs_reset = True
+        self._write_observation()
+        np.nan_to_num(self._obs64, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+        if self.flat_observation:
+            obs = self._obs64.astype(self.obs_dtype)
+        else:
+            obs = {name: self._obs64[sl].astype(self.obs_dtype) for name, sl in self._slices.items()}
+        return obs, 0.0, True, False, {"physics_error": message}
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gymnasium.make.")
+            return None
+        frame = self.physics.render(height=self.height, width=self.width, camera_id=self.camera_id)
+        if self.render_mode == "human":
+            self._show(frame)
+            return None
+        return frame
+
+    def _show(self, frame: np.ndarray) -> None:
+        try:
+            import matplotlib.pyplot as plt
+        except ImportError as err:  # pragma: no cover
+            raise gym.error.DependencyNotInstalled("render_mode='human' needs matplotlib") from err
+        if self._viewer is None:
+            plt.ion()
+            fig, ax = plt.subplots()
+            ax.axis("off")
+            self._viewer = (fig, ax.imshow(frame))
+        self._viewer[1].set_data(frame)
+        self._viewer[0].canvas.flush_events()
+        plt.pause(1.0 / self.metadata["render_fps"])
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        if self._viewer is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._viewer[0])
+            self._viewer = None
+        physics = getattr(self, "physics", None)
+        if physics is not None:
+            physics.free()
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def unwrapped_physics(self):
+        """The dm_control ``Physics`` (for named access and rendering)."""
+        return self.physics
+
+    def observation_index(self) -> dict[str, slice]:
+        """Where each dm_control observation field lies in the flat observation vector."""
+        return dict(self._slices)
+
+
+def finite_or_raise(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+__all__ = ["DmControlEnv", "check_margin", "finite_or_raise"]

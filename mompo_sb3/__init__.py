@@ -1,0 +1,1 @@
+"""MO-MPO for Stable-Baselines3."""

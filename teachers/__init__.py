@@ -1,0 +1,1 @@
+"""Shipped teacher policies (filled by a later issue)."""
