@@ -1,1 +1,25 @@
-"""MO-MPO for Stable-Baselines3."""
+"""mompo_sb3: MO-MPO for Stable-Baselines3, with teacher policies as KL objectives."""
+
+from mompo_sb3.losses import categorical_l2_project, mstep_loss, per_state_temperature, temperature_dual
+from mompo_sb3.mompo import MOMPO, NonFiniteError
+from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
+from mompo_sb3.policies import MlpPolicy, MOMPOPolicy, MultiInputMOMPOPolicy, MultiInputPolicy
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "MOMPO",
+    "ActionPenalty",
+    "MOMPOPolicy",
+    "MlpPolicy",
+    "MultiInputMOMPOPolicy",
+    "MultiInputPolicy",
+    "NonFiniteError",
+    "Objective",
+    "RewardObjective",
+    "ValueObjective",
+    "categorical_l2_project",
+    "mstep_loss",
+    "per_state_temperature",
+    "temperature_dual",
+]

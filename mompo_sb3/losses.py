@@ -1,0 +1,201 @@
+"""MO-MPO loss maths as pure functions (no module state), so each piece is testable alone.
+
+Letters, used in every shape comment:
+    B  states in a batch
+    N  actions sampled per state
+    D  action dimensions
+    H  reward (critic) heads
+    A  atoms of the categorical critic support
+    K  objectives
+
+References: Abdolmaleki et al. 2020 (MO-MPO) and ``shared/MOMPO_SPEC.md`` sections 2-4.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import torch as th
+import torch.nn.functional as F
+
+# Softplus parameterisation floor for the dual variables (acme's MIN_LOG_TEMPERATURE).
+DUAL_PARAMETER_FLOOR = -18.0
+_DUAL_OFFSET = 1e-8
+
+
+def softplus_dual(parameter: th.Tensor) -> th.Tensor:
+    """A positive dual variable from its unconstrained parameter: sp(p) + 1e-8."""
+    return F.softplus(parameter) + _DUAL_OFFSET
+
+
+def inverse_softplus_dual(value: float) -> float:
+    """The parameter p with ``softplus_dual(p) == value`` (value > 1e-8)."""
+    y = value - _DUAL_OFFSET
+    return y + math.log(-math.expm1(-y))  # log(exp(y) - 1), stable for large y
+
+
+# --------------------------------------------------------------------------- critic
+def categorical_l2_project(
+    next_probs: th.Tensor,  # [..., A] distribution over `atoms` at s'
+    rewards: th.Tensor,  # [...] n-step return R
+    discounts: th.Tensor,  # [...] gamma^n * (1 - done)
+    atoms: th.Tensor,  # [A] increasing, evenly spaced
+) -> th.Tensor:  # [..., A]
+    """Project the distribution of ``R + discount * Z`` back onto ``atoms`` (Cramer / L2 projection).
+
+    Each shifted atom z' = clip(R + discount * z_i, v_min, v_max) gives its mass to its two
+    neighbouring support atoms in proportion to closeness: atom j receives
+    ``p_i * max(0, 1 - |z' - z_j| / dz)``. Mass is preserved and the projected mean equals
+    the mean of the clipped shifted distribution.
+    """
+    v_min, v_max = atoms[0], atoms[-1]
+    spacing = (atoms[1] - atoms[0]).clamp_min(1e-12)  # guard a degenerate support
+    shifted = (rewards.unsqueeze(-1) + discounts.unsqueeze(-1) * atoms).clamp(v_min, v_max)  # [..., A]
+    # [..., A_src, A_dst]: fraction of source atom i's mass that lands on destination atom j.
+    closeness = (1.0 - (shifted.unsqueeze(-1) - atoms).abs() / spacing).clamp_min(0.0)
+    return (next_probs.unsqueeze(-1) * closeness).sum(dim=-2)
+
+
+def categorical_cross_entropy(logits: th.Tensor, target_probs: th.Tensor) -> th.Tensor:
+    """Mean over all leading dims of ``-sum_a target * log_softmax(logits)``; shapes [..., A]."""
+    return -(target_probs * F.log_softmax(logits, dim=-1)).sum(dim=-1).mean()
+
+
+# --------------------------------------------------------------------------- E-step
+class EStepResult(NamedTuple):
+    weights: th.Tensor  # [K, N, B] improved distributions q_k over the N samples, no gradient
+    temperature_loss: th.Tensor  # scalar: sum_k g_k, gradient to the temperatures only
+    kl: th.Tensor  # [K] mean_s KL(q_k || uniform over the samples), no gradient
+
+
+def temperature_dual(
+    q_values: th.Tensor,  # [K, N, B]
+    temperature: th.Tensor,  # [K] (with gradient), > 0
+    epsilon: th.Tensor,  # [K] KL bounds, each in (0, log N)
+) -> EStepResult:
+    """The E-step for K objectives at once, one temperature each.
+
+    ``g_k = eta_k * (epsilon_k + mean_s logsumexp_j(Q_k/eta_k) - log N)``, whose gradient in
+    eta_k is ``epsilon_k - KL(q_k || uniform)``; ``q_k = softmax_j(Q_k / eta_k)``.
+    """
+    n_samples = q_values.shape[1]
+    eta = temperature[:, None, None]  # [K, 1, 1]
+    tempered = q_values.detach() / eta  # [K, N, B]
+    log_weights = F.log_softmax(tempered, dim=1)  # [K, N, B]
+    weights = log_weights.exp().detach()
+    log_normaliser = th.logsumexp(tempered, dim=1) - math.log(n_samples)  # [K, B]
+    temperature_loss = (temperature * (epsilon + log_normaliser.mean(dim=1))).sum()
+    kl = (weights * (log_weights.detach() + math.log(n_samples))).sum(dim=1).mean(dim=1)  # [K]
+    return EStepResult(weights, temperature_loss, kl)
+
+
+def per_state_temperature(
+    q_values: th.Tensor,  # [N, B]
+    epsilon: th.Tensor,  # [B] per-state bound, each in (0, log N)
+    iterations: int = 30,
+    log_bounds: tuple[float, float] = (-12.0, 12.0),
+) -> th.Tensor:  # [B]
+    """Solve the E-step dual separately in each state: the eta(s) with KL(q_s || uniform) = epsilon(s).
+
+    KL(q_eta || uniform) falls monotonically from log N (eta -> 0, all mass on the best sample)
+    to 0 (eta -> inf), so a bisection on log(eta) per state converges without tuning. The
+    temperature is bracketed relative to the spread of Q in that state, which makes the
+    solution invariant to Q -> c Q + b(s). Used for agent-chosen, per-state teacher bounds.
+    """
+    q = q_values.detach()
+    n_samples = q.shape[0]
+    centred = q - q.mean(dim=0, keepdim=True)
+    scale = centred.abs().amax(dim=0).clamp_min(1e-8)  # [B]
+    low = th.full_like(scale, log_bounds[0])
+    high = th.full_like(scale, log_bounds[1])
+    target = epsilon.detach().clamp(1e-6, math.log(n_samples) - 1e-6)
+    for _ in range(iterations):
+        mid = 0.5 * (low + high)
+        eta = th.exp(mid) * scale
+        log_q = F.log_softmax(centred / eta, dim=0)
+        kl = (log_q.exp() * (log_q + math.log(n_samples))).sum(dim=0)
+        too_peaked = kl > target  # temperature too small: raise it
+        low = th.where(too_peaked, mid, low)
+        high = th.where(too_peaked, high, mid)
+    return th.exp(0.5 * (low + high)) * scale
+
+
+# --------------------------------------------------------------------------- M-step
+class MStepResult(NamedTuple):
+    policy_loss: th.Tensor  # scalar, weighted maximum likelihood (gradient to mean and stddev)
+    kl_penalty: th.Tensor  # scalar, sum_d sg(alpha) * KL (gradient to the policy)
+    alpha_loss: th.Tensor  # scalar, gradient to the alphas only
+    kl_mean: th.Tensor  # [D] mean-part KL(pi_old || pi), batch mean
+    kl_stddev: th.Tensor  # [D] stddev-part KL(pi_old || pi), batch mean
+
+
+def gaussian_log_prob(actions: th.Tensor, mean: th.Tensor, stddev: th.Tensor) -> th.Tensor:
+    """Diagonal Gaussian log-density summed over the last dim: actions [N, B, D], mean/stddev [B, D] -> [N, B]."""
+    z = (actions - mean) / stddev
+    return (-0.5 * z.pow(2) - stddev.log() - 0.5 * math.log(2 * math.pi)).sum(dim=-1)
+
+
+def decoupled_kl(
+    mean_old: th.Tensor, stddev_old: th.Tensor, mean: th.Tensor, stddev: th.Tensor
+) -> tuple[th.Tensor, th.Tensor]:  # ([D], [D])
+    """Per-dimension KL(pi_old || pi) split into its mean part and its stddev part, batch-averaged.
+
+    mean part: KL(N(mu_old, s_old) || N(mu, s_old)); stddev part: KL(N(mu_old, s_old) || N(mu_old, s)).
+    All inputs [B, D].
+    """
+    kl_mean = ((mean_old - mean).pow(2) / (2 * stddev_old.pow(2))).mean(dim=0)
+    kl_stddev = (th.log(stddev / stddev_old) + stddev_old.pow(2) / (2 * stddev.pow(2)) - 0.5).mean(dim=0)
+    return kl_mean, kl_stddev
+
+
+def mstep_loss(
+    actions: th.Tensor,  # [N, B, D] samples of pi_old (constants)
+    weights: th.Tensor,  # [N, B] sum over objectives of q_k (constants)
+    mean: th.Tensor,  # [B, D] online policy
+    stddev: th.Tensor,  # [B, D]
+    mean_old: th.Tensor,  # [B, D] target policy
+    stddev_old: th.Tensor,  # [B, D]
+    alpha_mean: th.Tensor,  # [D] or [1], with gradient
+    alpha_stddev: th.Tensor,  # [D] or [1], with gradient
+    epsilon_mean: float,
+    epsilon_stddev: float,
+) -> MStepResult:
+    """Weighted maximum likelihood with decoupled mean/stddev trust regions (spec section 4).
+
+    The fitted distribution is split: pi_mu = N(mu, sigma_old) gets gradient to the mean only,
+    pi_sigma = N(mu_old, sigma) to the stddev only. The Lagrangian terms route with
+    stop-gradients: the policy sees ``sg(alpha) * KL`` (which pushes KL *down*), the alphas see
+    ``alpha * (epsilon - sg(KL))`` (they grow while KL exceeds epsilon).
+    """
+    mean_old, stddev_old = mean_old.detach(), stddev_old.detach()
+    actions, weights = actions.detach(), weights.detach()
+    log_prob_mean = gaussian_log_prob(actions, mean, stddev_old)  # [N, B]
+    log_prob_stddev = gaussian_log_prob(actions, mean_old, stddev)  # [N, B]
+    policy_loss = -(weights * (log_prob_mean + log_prob_stddev)).sum(dim=0).mean()
+    kl_mean, kl_stddev = decoupled_kl(mean_old, stddev_old, mean, stddev)  # [D], [D]
+    if alpha_mean.numel() == 1:  # one multiplier for all dimensions: constrain the summed KL
+        kl_mean_c, kl_stddev_c = kl_mean.sum(0, keepdim=True), kl_stddev.sum(0, keepdim=True)
+    else:
+        kl_mean_c, kl_stddev_c = kl_mean, kl_stddev
+    kl_penalty = (alpha_mean.detach() * kl_mean_c).sum() + (alpha_stddev.detach() * kl_stddev_c).sum()
+    alpha_loss = (alpha_mean * (epsilon_mean - kl_mean_c.detach())).sum() + (
+        alpha_stddev * (epsilon_stddev - kl_stddev_c.detach())
+    ).sum()
+    return MStepResult(policy_loss, kl_penalty, alpha_loss, kl_mean, kl_stddev)
+
+
+__all__ = [
+    "DUAL_PARAMETER_FLOOR",
+    "EStepResult",
+    "MStepResult",
+    "categorical_cross_entropy",
+    "categorical_l2_project",
+    "decoupled_kl",
+    "gaussian_log_prob",
+    "inverse_softplus_dual",
+    "mstep_loss",
+    "per_state_temperature",
+    "softplus_dual",
+    "temperature_dual",
+]

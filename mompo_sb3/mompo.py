@@ -1,0 +1,468 @@
+"""MO-MPO (Abdolmaleki et al. 2020) as a Stable-Baselines3 off-policy algorithm."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Sequence
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
+from stable_baselines3.common.utils import polyak_update
+
+from mompo_sb3.buffers import MultiRewardReplayBuffer
+from mompo_sb3.losses import (
+    DUAL_PARAMETER_FLOOR,
+    categorical_cross_entropy,
+    categorical_l2_project,
+    mstep_loss,
+    temperature_dual,
+)
+from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
+from mompo_sb3.policies import MOMPOPolicy, MultiInputMOMPOPolicy
+
+SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
+
+
+class NonFiniteError(FloatingPointError):
+    """A loss or gradient of an MO-MPO update was NaN or infinite; no parameter was changed."""
+
+
+class MOMPO(OffPolicyAlgorithm):
+    """Multi-Objective Maximum a Posteriori Policy Optimisation.
+
+    Each objective k (the task reward, extra reward streams, value objectives such as the
+    action penalty or a teacher's log-density) gets its own improved distribution
+    ``q_k ∝ pi_old · exp(Q_k / eta_k)``, whose temperature ``eta_k`` is tuned by its dual so
+    that ``KL(q_k || pi_old) = epsilon_k``: epsilon is the objective's preference, free of the
+    scale of its Q. The policy then fits ``sum_k q_k`` by weighted maximum likelihood under
+    decoupled KL trust regions on the mean and the stddev (the M-step). The critic is
+    categorical (distributional), trained on n-step targets bootstrapped from the mixture of
+    the target critic over N target-policy samples; targets are hard copies every
+    ``target_update_period`` updates.
+
+    Defaults are the paper's appendix (acme): batch 256, replay 1e6, lr 1e-4, dual lr 1e-2,
+    policy (256, 256, 256) and critic (512, 512, 256), 51 atoms, gamma 0.99, 20 action
+    samples, initial temperature 10, eps_mean 5e-3, eps_stddev 5e-6 per dimension, task
+    epsilon 0.1, target period 100, one gradient step per 8 env steps.
+
+    :param policy: ``"MlpPolicy"`` or ``"MultiInputPolicy"`` (Dict observations) or a class.
+    :param env: the environment (Box action space only) or its Gymnasium id.
+    :param learning_rate: Adam learning rate of the policy and the critic (or a schedule).
+    :param buffer_size: replay capacity (transitions).
+    :param learning_starts: env steps of uniform random actions before training starts.
+    :param batch_size: states per gradient step (B).
+    :param tau: 1.0 (default): hard target copies every ``target_update_period`` updates;
+        < 1: Polyak averaging with this rate every ``target_update_period`` updates instead.
+    :param gamma: discount.
+    :param train_freq: update the model every ``train_freq`` env steps (int or (n, "step"|"episode")).
+        With ``n_envs`` > 1 a "step" is one step of the vector env (``n_envs`` transitions).
+    :param gradient_steps: gradient steps per training round (-1: as many as transitions collected).
+    :param n_steps: n-step returns for the critic target (acme's default 5; Dict observations need 1).
+    :param epsilon: KL bound of the task reward objective, in (0, log N). ``None`` drops the
+        task-reward critic (then ``vector_reward_epsilons`` must give the reward objectives).
+    :param vector_reward_epsilons: one bound per entry of ``info["vector_reward"]``; each gets
+        its own critic head (names from ``vector_reward_names``, default ``reward_1``, ...).
+    :param action_penalty_epsilon: bound of the action-penalty objective
+        ``-||a - clip(a)||`` (acme's default 1e-3; ``None`` disables it).
+    :param value_objectives: extra :class:`~mompo_sb3.objectives.ValueObjective` (e.g. teachers).
+    :param n_action_samples: N, actions sampled per state in the E-step.
+    :param epsilon_mean, epsilon_stddev: M-step trust-region bounds per action dimension.
+    :param init_temperature: initial value of every temperature (> 0). Adam moves the
+        temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
+        temperature adapts additively (about 0.01 per step at the default).
+    :param dual_learning_rate: Adam learning rate of temperatures and alphas.
+    :param v_min, v_max: the critic's support (v_min < v_max); about ``±max|r| / (1 - gamma)``.
+    :param n_atoms: atoms of the categorical support.
+    :param target_update_period: updates between target updates.
+    :param max_grad_norm: global gradient-norm clipping of policy and critic (acme: 40).
+    :param bf16_target: evaluate the target critic over the B·N sampled pairs under bfloat16
+        autocast (CPU/GPU); about 3x faster on CPUs with AMX. See docs for its effect on learning.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": MOMPOPolicy,
+        "MultiInputPolicy": MultiInputMOMPOPolicy,
+    }
+    policy: MOMPOPolicy
+
+    def __init__(
+        self,
+        policy: str | type[MOMPOPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-4,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 1000,
+        batch_size: int = 256,
+        tau: float = 1.0,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 8,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        n_steps: int = 5,
+        epsilon: float | None = 0.1,
+        vector_reward_epsilons: Sequence[float] | None = None,
+        vector_reward_names: Sequence[str] | None = None,
+        action_penalty_epsilon: float | None = 1e-3,
+        value_objectives: Sequence[ValueObjective] = (),
+        n_action_samples: int = 20,
+        epsilon_mean: float = 5e-3,
+        epsilon_stddev: float = 5e-6,
+        init_temperature: float = 10.0,
+        dual_learning_rate: float = 1e-2,
+        v_min: float = -150.0,
+        v_max: float = 150.0,
+        n_atoms: int = 51,
+        target_update_period: int = 100,
+        max_grad_norm: float = 40.0,
+        bf16_target: bool = False,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        super().__init__(
+            policy,
+            env,
+            learning_rate,
+            buffer_size,
+            learning_starts,
+            batch_size,
+            tau,
+            gamma,
+            train_freq,
+            gradient_steps,
+            action_noise,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            n_steps=n_steps,
+            policy_kwargs=policy_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            sde_support=False,
+            supported_action_spaces=(spaces.Box,),
+            support_multi_env=True,
+        )
+        self.n_action_samples = int(n_action_samples)
+        self.epsilon_mean, self.epsilon_stddev = float(epsilon_mean), float(epsilon_stddev)
+        self.init_temperature = float(init_temperature)
+        self.dual_learning_rate = float(dual_learning_rate)
+        self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
+        self.target_update_period = int(target_update_period)
+        self.max_grad_norm = float(max_grad_norm)
+        self.bf16_target = bool(bf16_target)
+        self.objectives = self._build_objectives(
+            epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon, value_objectives
+        )
+        if _init_setup_model:
+            self._setup_model()
+
+    # ------------------------------------------------------------------ set-up
+    def _build_objectives(
+        self, epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon, value_objectives
+    ):
+        objectives: list[Objective] = []
+        if epsilon is not None:
+            objectives.append(RewardObjective("task", epsilon, reward_index=0))
+        vector_reward_epsilons = list(vector_reward_epsilons or [])
+        names = list(vector_reward_names) if vector_reward_names is not None else None
+        if names is not None and len(names) != len(vector_reward_epsilons):
+            raise ValueError(
+                f"vector_reward_names has {len(names)} names but vector_reward_epsilons has {len(vector_reward_epsilons)} bounds"
+            )
+        for i, eps in enumerate(vector_reward_epsilons):
+            objectives.append(RewardObjective(names[i] if names else f"reward_{i + 1}", eps, reward_index=i + 1))
+        if not objectives:
+            raise ValueError("MOMPO needs at least one reward objective: give epsilon or vector_reward_epsilons")
+        if action_penalty_epsilon is not None:
+            objectives.append(ActionPenalty(epsilon=action_penalty_epsilon))
+        for objective in value_objectives:
+            if not isinstance(objective, ValueObjective):
+                raise TypeError(f"value_objectives must be ValueObjective instances, got {type(objective).__name__}")
+            objectives.append(objective)
+        return objectives
+
+    def _validate(self) -> None:
+        if self.n_action_samples < 2:
+            raise ValueError(f"n_action_samples must be >= 2, got {self.n_action_samples}")
+        for objective in self.objectives:
+            objective.validate(self.n_action_samples)
+        names = [objective.name for objective in self.objectives]
+        if len(set(names)) != len(names):
+            raise ValueError(f"objective names must be unique, got {names}")
+        for name, value in (("epsilon_mean", self.epsilon_mean), ("epsilon_stddev", self.epsilon_stddev)):
+            if not (value > 0 and math.isfinite(value)):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not (self.init_temperature > 0 and math.isfinite(self.init_temperature)):
+            raise ValueError(f"init_temperature must be a finite number > 0, got {self.init_temperature!r}")
+        if not (self.v_min < self.v_max):
+            raise ValueError(f"v_min must be < v_max, got v_min={self.v_min!r}, v_max={self.v_max!r}")
+        if self.n_atoms < 2:
+            raise ValueError(f"n_atoms must be >= 2, got {self.n_atoms}")
+        if self.target_update_period < 1:
+            raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
+        if not (0.0 < self.tau <= 1.0):
+            raise ValueError(f"tau must lie in (0, 1] (1 = hard copies), got {self.tau!r}")
+        if isinstance(self.observation_space, spaces.Dict) and self.n_steps > 1:
+            raise ValueError(
+                f"n_steps={self.n_steps}: SB3's replay buffers support n-step returns only for Box observations; use n_steps=1"
+            )
+        if self.n_vector_rewards and isinstance(self.observation_space, spaces.Dict):
+            raise ValueError("vector-reward objectives need a Box observation space")
+
+    @property
+    def reward_objectives(self) -> list[RewardObjective]:
+        return [o for o in self.objectives if isinstance(o, RewardObjective)]
+
+    @property
+    def value_objectives(self) -> list[ValueObjective]:
+        return [o for o in self.objectives if isinstance(o, ValueObjective)]
+
+    @property
+    def n_vector_rewards(self) -> int:
+        return max((o.reward_index for o in self.reward_objectives), default=0)
+
+    def _setup_model(self) -> None:
+        self._validate()
+        if self.n_vector_rewards and self.replay_buffer_class is None:
+            self.replay_buffer_class = MultiRewardReplayBuffer
+            self.replay_buffer_kwargs = {
+                **self.replay_buffer_kwargs,
+                "n_vector_rewards": self.n_vector_rewards,
+                "n_steps": self.n_steps,
+                "gamma": self.gamma,
+            }
+        self.policy_kwargs.update(
+            n_reward_heads=len(self.reward_objectives),
+            n_objectives=len(self.objectives),
+            n_atoms=self.n_atoms,
+            v_min=self.v_min,
+            v_max=self.v_max,
+            init_temperature=self.init_temperature,
+            dual_learning_rate=self.dual_learning_rate,
+        )
+        super()._setup_model()
+        self._create_aliases()
+        self._epsilons = th.tensor([o.epsilon for o in self.objectives], dtype=th.float32, device=self.device)
+        self._reward_columns = th.tensor([o.reward_index for o in self.reward_objectives], device=self.device)
+        for objective in self.value_objectives:
+            objective.to(self.device)
+
+    def _create_aliases(self) -> None:
+        self.actor = self.policy.actor
+        self.critic = self.policy.critic
+        self.critic_target = self.policy.critic_target
+
+    # ------------------------------------------------------------------ training
+    def train(self, gradient_steps: int, batch_size: int = 256) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        stats = []
+        for _ in range(gradient_steps):
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            stats.append(self._gradient_step(replay_data))
+            self._n_updates += 1
+            if self._n_updates % self.target_update_period == 0:
+                self._update_targets()
+        if stats:
+            self._record(th.stack(stats).mean(dim=0).tolist())
+
+    def _update_targets(self) -> None:
+        with th.no_grad():
+            for online, target in self.policy.online_target_pairs():
+                if self.tau >= 1.0:
+                    for p_target, p in zip(target.parameters(), online.parameters(), strict=True):
+                        p_target.copy_(p)
+                else:
+                    polyak_update(online.parameters(), target.parameters(), self.tau)
+
+    def _target_precision(self):
+        if self.bf16_target:
+            return th.autocast(device_type=self.device.type, dtype=th.bfloat16)
+        return contextlib.nullcontext()
+
+    def _gradient_step(self, data: ReplayBufferSamples) -> th.Tensor:
+        """One MO-MPO update; returns the stats vector (see ``_stat_names``)."""
+        policy = self.policy
+        atoms = policy.atoms  # [A]
+        n = self.n_action_samples
+        gamma_n = data.discounts if data.discounts is not None else self.gamma
+        discounts = (gamma_n * (1.0 - data.dones)).squeeze(-1)  # [B]
+        rewards = data.rewards.index_select(1, self._reward_columns)  # [B, H]
+
+        with th.no_grad():
+            # One set of target-policy samples at s' and one target-critic pass over the B*N
+            # pairs serve both the bootstrap and the E-step (evaluated at s', as acme does).
+            mean_old, stddev_old = policy.distribution(data.next_observations, target=True)  # [B, D]
+            batch, action_dim = mean_old.shape
+            sampled = mean_old + stddev_old * th.randn((n, batch, action_dim), device=mean_old.device)  # [N, B, D]
+            features = policy.extract_features(data.next_observations, policy.critic_features_extractor_target)  # [B, F]
+            with self._target_precision():
+                logits = self.critic_target(features.expand(n, *features.shape), sampled)  # [N, B, H, A]
+            probs = th.softmax(logits.float(), dim=-1)  # [N, B, H, A]
+            q_reward = probs @ atoms  # [N, B, H]
+            bootstrap = probs.mean(dim=0)  # [B, H, A]: the mixture over the N samples
+            target_probs = categorical_l2_project(bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms)
+            q_values = [q_reward.permute(2, 0, 1)]  # [H, N, B]
+            for objective in self.value_objectives:
+                q_values.append(objective.q_values(data.next_observations, sampled).unsqueeze(0))  # [1, N, B]
+            q_values = th.cat(q_values, dim=0)  # [K, N, B]
+
+        # Critic: cross-entropy of the online critic against the projected target.
+        critic_features = policy.extract_features(data.observations, policy.critic_features_extractor)
+        critic_loss = categorical_cross_entropy(self.critic(critic_features, data.actions), target_probs)
+
+        # E-step: one temperature dual per objective; combined weights are the sum of the q_k.
+        temperatures = policy.duals.temperatures()  # [K]
+        estep = temperature_dual(q_values, temperatures, self._epsilons)
+        weights = estep.weights.sum(dim=0)  # [N, B]
+
+        # M-step: weighted maximum likelihood with decoupled trust regions.
+        mean, stddev = policy.distribution(data.next_observations)  # [B, D]
+        alpha_mean, alpha_stddev = policy.duals.alphas()
+        mstep = mstep_loss(
+            sampled, weights, mean, stddev, mean_old, stddev_old, alpha_mean, alpha_stddev,
+            self.epsilon_mean, self.epsilon_stddev,
+        )  # fmt: skip
+
+        losses = th.stack([critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, estep.temperature_loss])
+        total = losses.sum()
+        optimizers = (self.actor.optimizer, self.critic.optimizer, policy.dual_optimizer)
+        for optimizer in optimizers:
+            optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        actor_norm = th.nn.utils.clip_grad_norm_(self.actor.optimizer.param_groups[0]["params"], self.max_grad_norm)
+        critic_norm = th.nn.utils.clip_grad_norm_(self.critic.optimizer.param_groups[0]["params"], self.max_grad_norm)
+        checks = th.cat([losses.detach(), actor_norm.reshape(1), critic_norm.reshape(1)])
+        if not bool(th.isfinite(checks).all()):
+            self._raise_non_finite(checks)
+        for optimizer in optimizers:
+            optimizer.step()
+        with th.no_grad():
+            for parameter in policy.duals.parameters():
+                parameter.clamp_(min=DUAL_PARAMETER_FLOOR)
+
+        with th.no_grad():
+            return th.cat(
+                [
+                    losses.detach(),
+                    mstep.kl_mean.mean().reshape(1),
+                    mstep.kl_stddev.mean().reshape(1),
+                    alpha_mean.detach().mean().reshape(1),
+                    alpha_stddev.detach().mean().reshape(1),
+                    stddev.detach().mean().reshape(1),
+                    temperatures.detach(),
+                    estep.kl / self._epsilons,
+                    q_values.mean(dim=(1, 2)),
+                ]
+            )
+
+    _CHECK_NAMES = ("critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "policy gradient norm",
+                    "critic gradient norm")  # fmt: skip
+
+    def _raise_non_finite(self, checks: th.Tensor) -> None:
+        bad = [
+            f"{name}={value}"
+            for name, value in zip(self._CHECK_NAMES, checks.tolist(), strict=True)
+            if not math.isfinite(value)
+        ]
+        raise NonFiniteError(
+            f"MOMPO update {self._n_updates}: non-finite {', '.join(bad)}; training stopped before any parameter "
+            "was changed. Check the rewards and observations for NaN/inf (VecCheckNan helps), v_min/v_max, and "
+            "the value objectives' Q."
+        )
+
+    def _stat_names(self) -> list[str]:
+        names = ["critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "kl_mean", "kl_stddev",
+                 "alpha_mean", "alpha_stddev", "policy_stddev"]  # fmt: skip
+        for field in ("temperature", "kl_q_rel", "q_mean"):
+            names += [f"{o.name}/{field}" for o in self.objectives]
+        return names
+
+    def _record(self, values: list[float]) -> None:
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        for name, value in zip(self._stat_names(), values, strict=True):
+            self.logger.record(f"train/{name}", value)
+
+    # ------------------------------------------------------------------ SB3 plumbing
+    def learn(
+        self: SelfMOMPO,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "MOMPO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfMOMPO:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "actor", "critic", "critic_target", "_epsilons", "_reward_columns"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts = ["policy", "actor.optimizer", "critic.optimizer", "policy.dual_optimizer"]
+        return state_dicts, ["rng_state_torch", "rng_state_numpy"]
+
+    def save(self, path, exclude=None, include=None) -> None:
+        """Save as SB3 does, plus torch's and numpy's global RNG states so that a loaded model
+        (with its replay buffer) continues exactly as an uninterrupted run."""
+        self.rng_state_torch = th.get_rng_state()
+        kind, keys, pos, has_gauss, cached = np.random.get_state()
+        self.rng_state_numpy = th.tensor(np.concatenate([keys.astype(np.int64), [pos, has_gauss]]), dtype=th.int64)
+        self._rng_cached_gaussian = float(cached)
+        try:
+            super().save(path, exclude=exclude, include=include)
+        finally:
+            del self.rng_state_torch, self.rng_state_numpy
+
+    @classmethod
+    def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False, force_reset=True, **kwargs):
+        model = super().load(
+            path, env=env, device=device, custom_objects=custom_objects, print_system_info=print_system_info,
+            force_reset=force_reset, **kwargs,
+        )  # fmt: skip
+        model._restore_rng_state()
+        return model
+
+    def _restore_rng_state(self) -> None:
+        torch_state = getattr(self, "rng_state_torch", None)
+        numpy_state = getattr(self, "rng_state_numpy", None)
+        if torch_state is not None:
+            th.set_rng_state(torch_state.to(th.uint8).cpu())
+            del self.rng_state_torch
+        if numpy_state is not None:
+            values = numpy_state.cpu().numpy()
+            np.random.set_state(
+                (
+                    "MT19937",
+                    values[:-2].astype(np.uint32),
+                    int(values[-2]),
+                    int(values[-1]),
+                    getattr(self, "_rng_cached_gaussian", 0.0),
+                )
+            )
+            del self.rng_state_numpy

@@ -1,0 +1,267 @@
+"""Networks of MO-MPO: a Gaussian policy, a categorical distributional critic, their targets and the duals.
+
+Actions inside the policy and the critic are in normalised units: [-1, 1] maps to the action
+space's bounds (SB3's convention for its replay buffer). ``predict`` returns env units.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+from torch.nn import functional as F
+
+from mompo_sb3.losses import inverse_softplus_dual, softplus_dual
+
+DEFAULT_POLICY_ARCH = (256, 256, 256)
+DEFAULT_CRITIC_ARCH = (512, 512, 256)
+
+
+def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int]) -> nn.Sequential:
+    """Linear -> LayerNorm -> tanh, then Linear -> ELU for each further size (the paper's torso)."""
+    if not sizes:
+        raise ValueError("a network needs at least one hidden layer")
+    layers: list[nn.Module] = [nn.Linear(input_dim, sizes[0]), nn.LayerNorm(sizes[0]), nn.Tanh()]
+    for prev, size in zip(sizes[:-1], sizes[1:], strict=True):
+        layers += [nn.Linear(prev, size), nn.ELU()]
+    return nn.Sequential(*layers)
+
+
+class GaussianActor(nn.Module):
+    """Diagonal Gaussian: mean (no squashing, small init) and stddev = sp(x) * init_std / sp(0) + min_std."""
+
+    def __init__(self, features_dim: int, action_dim: int, net_arch, init_std: float, min_std: float) -> None:
+        super().__init__()
+        self.encoder = layer_norm_mlp(features_dim, net_arch)
+        self.mean_head = nn.Linear(net_arch[-1], action_dim)
+        self.stddev_head = nn.Linear(net_arch[-1], action_dim)
+        for head in (self.mean_head, self.stddev_head):
+            nn.init.uniform_(head.weight, -1e-4, 1e-4)
+            nn.init.zeros_(head.bias)
+        self.init_std, self.min_std = init_std, min_std
+        self._std_scale = init_std / F.softplus(th.zeros(())).item()
+
+    def forward(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor]:  # ([B, D], [B, D])
+        hidden = self.encoder(features)
+        stddev = F.softplus(self.stddev_head(hidden)) * self._std_scale + self.min_std
+        return self.mean_head(hidden), stddev
+
+
+class DistributionalCritic(nn.Module):
+    """Categorical critic with one head per reward objective, all in one network pass.
+
+    Input concat(features, clip(action, -1, 1)); output logits [M, H, A].
+    """
+
+    def __init__(self, features_dim: int, action_dim: int, net_arch, n_heads: int, n_atoms: int) -> None:
+        super().__init__()
+        self.n_heads, self.n_atoms = n_heads, n_atoms
+        self.torso = layer_norm_mlp(features_dim + action_dim, net_arch)
+        self.logits = nn.Linear(net_arch[-1], n_heads * n_atoms)
+        nn.init.uniform_(self.logits.weight, -1e-3, 1e-3)
+        nn.init.zeros_(self.logits.bias)
+
+    def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        hidden = self.torso(th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1))
+        return self.logits(hidden).view(*features.shape[:-1], self.n_heads, self.n_atoms)
+
+
+class Duals(nn.Module):
+    """The Lagrange multipliers: one temperature per objective and the M-step alphas.
+
+    Stored as unconstrained parameters p (value = softplus(p) + 1e-8), floored at -18.
+    """
+
+    def __init__(self, n_objectives: int, action_dim: int, init_temperature: float, init_alpha_mean: float,
+                 init_alpha_stddev: float, per_dim_constraining: bool) -> None:  # fmt: skip
+        super().__init__()
+        n_alpha = action_dim if per_dim_constraining else 1
+        self.temperature_parameter = nn.Parameter(th.full((n_objectives,), inverse_softplus_dual(init_temperature)))
+        self.alpha_mean_parameter = nn.Parameter(th.full((n_alpha,), inverse_softplus_dual(init_alpha_mean)))
+        self.alpha_stddev_parameter = nn.Parameter(th.full((n_alpha,), inverse_softplus_dual(init_alpha_stddev)))
+
+    def temperatures(self) -> th.Tensor:  # [K]
+        return softplus_dual(self.temperature_parameter)
+
+    def alphas(self) -> tuple[th.Tensor, th.Tensor]:
+        return softplus_dual(self.alpha_mean_parameter), softplus_dual(self.alpha_stddev_parameter)
+
+
+class MOMPOPolicy(BasePolicy):
+    """Policy, critic, their hard-copied targets and the duals of MO-MPO.
+
+    :param net_arch: ``dict(pi=[...], qf=[...])`` or one list for both. Default: the paper's
+        policy (256, 256, 256) and critic (512, 512, 256).
+    :param n_reward_heads: critic heads (one per reward objective); set by ``MOMPO``.
+    :param n_objectives: number of temperatures; set by ``MOMPO``.
+    :param n_atoms, v_min, v_max: categorical support of the critic.
+    :param init_std: the policy's initial stddev (normalised units); ``min_std`` its floor.
+    :param init_temperature, init_alpha_mean, init_alpha_stddev: initial dual values.
+    :param per_dim_constraining: one alpha per action dimension (acme's default) or one in all.
+    :param dual_learning_rate: Adam learning rate of the duals (paper: 1e-2).
+    """
+
+    actor_features_extractor: BaseFeaturesExtractor
+    critic_features_extractor: BaseFeaturesExtractor
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        n_reward_heads: int = 1,
+        n_objectives: int = 2,
+        n_atoms: int = 51,
+        v_min: float = -150.0,
+        v_max: float = 150.0,
+        init_std: float = 0.5,
+        min_std: float = 1e-6,
+        init_temperature: float = 10.0,
+        init_alpha_mean: float = 1.0,
+        init_alpha_stddev: float = 10.0,
+        per_dim_constraining: bool = True,
+        dual_learning_rate: float = 1e-2,
+        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        use_sde: bool = False,
+    ) -> None:
+        if use_sde:
+            raise ValueError("MOMPO does not support gSDE (use_sde=True)")
+        super().__init__(
+            observation_space,
+            action_space,
+            features_extractor_class,
+            features_extractor_kwargs,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            normalize_images=normalize_images,
+            squash_output=False,
+        )
+        if not isinstance(action_space, spaces.Box):
+            raise TypeError(f"MOMPO needs a Box action space, got {action_space}")
+        if not (v_min < v_max):
+            raise ValueError(f"v_min must be < v_max, got v_min={v_min!r}, v_max={v_max!r}")
+        if int(n_atoms) < 2:
+            raise ValueError(f"n_atoms must be >= 2, got {n_atoms!r}")
+        if not (init_temperature > 0):
+            raise ValueError(f"init_temperature must be > 0, got {init_temperature!r}")
+        if not (init_std > 0 and min_std >= 0):
+            raise ValueError(f"init_std must be > 0 and min_std >= 0, got {init_std!r}, {min_std!r}")
+        if net_arch is None:
+            pi_arch, qf_arch = list(DEFAULT_POLICY_ARCH), list(DEFAULT_CRITIC_ARCH)
+        elif isinstance(net_arch, dict):
+            pi_arch, qf_arch = list(net_arch["pi"]), list(net_arch["qf"])
+        else:
+            pi_arch = qf_arch = list(net_arch)
+        self.net_arch = {"pi": pi_arch, "qf": qf_arch}
+        self.n_reward_heads, self.n_objectives, self.n_atoms = int(n_reward_heads), int(n_objectives), int(n_atoms)
+        self.v_min, self.v_max = float(v_min), float(v_max)
+        self.init_std, self.min_std = float(init_std), float(min_std)
+        self.dual_kwargs = dict(
+            init_temperature=float(init_temperature),
+            init_alpha_mean=float(init_alpha_mean),
+            init_alpha_stddev=float(init_alpha_stddev),
+            per_dim_constraining=bool(per_dim_constraining),
+        )
+        self.dual_learning_rate = float(dual_learning_rate)
+        self.register_buffer("atoms", th.linspace(self.v_min, self.v_max, self.n_atoms), persistent=False)
+        low, high = th.as_tensor(action_space.low, dtype=th.float32), th.as_tensor(action_space.high, dtype=th.float32)
+        self.register_buffer("action_low", low, persistent=False)
+        self.register_buffer("action_high", high, persistent=False)
+        self._build(lr_schedule)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        action_dim = int(self.action_space.shape[0])
+        self.actor_features_extractor = self.make_features_extractor()
+        self.critic_features_extractor = self.make_features_extractor()
+        features_dim = self.actor_features_extractor.features_dim
+        self.actor = GaussianActor(features_dim, action_dim, self.net_arch["pi"], self.init_std, self.min_std)
+        self.critic = DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms)
+        self.duals = Duals(self.n_objectives, action_dim, **self.dual_kwargs)
+        # Targets: hard copies, never trained directly.
+        self.actor_features_extractor_target = copy.deepcopy(self.actor_features_extractor)
+        self.actor_target = copy.deepcopy(self.actor)
+        self.critic_features_extractor_target = copy.deepcopy(self.critic_features_extractor)
+        self.critic_target = copy.deepcopy(self.critic)
+        for module in self.target_modules():
+            module.requires_grad_(False)
+            module.train(False)
+        actor_params = list(self.actor_features_extractor.parameters()) + list(self.actor.parameters())
+        critic_params = list(self.critic_features_extractor.parameters()) + list(self.critic.parameters())
+        self.actor.optimizer = self.optimizer_class(actor_params, lr=lr_schedule(1), **self.optimizer_kwargs)
+        self.critic.optimizer = self.optimizer_class(critic_params, lr=lr_schedule(1), **self.optimizer_kwargs)
+        self.dual_optimizer = th.optim.Adam(self.duals.parameters(), lr=self.dual_learning_rate)
+
+    # ---------------------------------------------------------------- structure
+    def online_target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
+        return [
+            (self.actor_features_extractor, self.actor_features_extractor_target),
+            (self.actor, self.actor_target),
+            (self.critic_features_extractor, self.critic_features_extractor_target),
+            (self.critic, self.critic_target),
+        ]
+
+    def target_modules(self) -> list[nn.Module]:
+        return [target for _, target in self.online_target_pairs()]
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            net_arch=self.net_arch,
+            n_reward_heads=self.n_reward_heads,
+            n_objectives=self.n_objectives,
+            n_atoms=self.n_atoms,
+            v_min=self.v_min,
+            v_max=self.v_max,
+            init_std=self.init_std,
+            min_std=self.min_std,
+            dual_learning_rate=self.dual_learning_rate,
+            features_extractor_class=self.features_extractor_class,
+            features_extractor_kwargs=self.features_extractor_kwargs,
+            **self.dual_kwargs,
+        )
+        return data
+
+    def set_training_mode(self, mode: bool) -> None:
+        for module in (self.actor_features_extractor, self.actor, self.critic_features_extractor, self.critic):
+            module.train(mode)
+        self.training = mode
+
+    # ---------------------------------------------------------------- acting
+    def distribution(self, obs: PyTorchObs, target: bool = False) -> tuple[th.Tensor, th.Tensor]:
+        """Mean and stddev [B, D] (normalised units) of the online or the target policy."""
+        if target:
+            features = self.extract_features(obs, self.actor_features_extractor_target)
+            return self.actor_target(features)
+        features = self.extract_features(obs, self.actor_features_extractor)
+        return self.actor(features)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        mean, stddev = self.distribution(observation)
+        action = mean if deterministic else mean + stddev * th.randn_like(mean)
+        # Normalised -> env units; BasePolicy.predict then clips to the bounds.
+        return self.action_low + 0.5 * (action + 1.0) * (self.action_high - self.action_low)
+
+    def forward(self, obs: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self._predict(obs, deterministic=deterministic)
+
+
+class MultiInputMOMPOPolicy(MOMPOPolicy):
+    """MOMPOPolicy for Dict observations (SB3's CombinedExtractor)."""
+
+    def __init__(self, *args, features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor, **kwargs) -> None:
+        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)
+
+
+MlpPolicy = MOMPOPolicy
+MultiInputPolicy = MultiInputMOMPOPolicy
