@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
+import warnings
 from collections.abc import Sequence
 from typing import Any, ClassVar, TypeVar
 
@@ -26,7 +26,7 @@ from mompo_sb3.losses import (
     temperature_dual,
 )
 from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
-from mompo_sb3.policies import MOMPOPolicy, MultiInputMOMPOPolicy
+from mompo_sb3.policies import LowPrecisionCritic, MOMPOPolicy, MultiInputMOMPOPolicy
 
 SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
 
@@ -83,8 +83,15 @@ class MOMPO(OffPolicyAlgorithm):
     :param n_atoms: atoms of the categorical support.
     :param target_update_period: updates between target updates.
     :param max_grad_norm: global gradient-norm clipping of policy and critic (acme: 40).
-    :param bf16_target: evaluate the target critic over the B·N sampled pairs under bfloat16
-        autocast (CPU/GPU); about 3x faster on CPUs with AMX. See docs for its effect on learning.
+    :param bf16_target: evaluate the target critic over the B·N sampled pairs with bfloat16
+        matrix products (a bf16 snapshot of the target, refreshed at each target update; fp32
+        activations). Several times faster on CPUs with AMX; see docs/benchmarks.md for its
+        measured effect on learning.
+    :param flush_denormal: run updates with ``torch.set_flush_denormal(True)`` (denormal
+        floats, common in ELU tails and Adam's moments, are very slow on x86 CPUs); set back
+        to False when ``train`` returns. No effect where unsupported.
+    :param compile_target: ``torch.compile`` that bf16 evaluation (fuses the activations;
+        a few seconds of compilation at the first update). Only with ``bf16_target``.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -126,6 +133,8 @@ class MOMPO(OffPolicyAlgorithm):
         target_update_period: int = 100,
         max_grad_norm: float = 40.0,
         bf16_target: bool = False,
+        compile_target: bool = False,
+        flush_denormal: bool = True,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -168,6 +177,8 @@ class MOMPO(OffPolicyAlgorithm):
         self.target_update_period = int(target_update_period)
         self.max_grad_norm = float(max_grad_norm)
         self.bf16_target = bool(bf16_target)
+        self.compile_target = bool(compile_target)
+        self.flush_denormal = bool(flush_denormal)
         self.objectives = self._build_objectives(
             epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon, value_objectives
         )
@@ -218,6 +229,8 @@ class MOMPO(OffPolicyAlgorithm):
             raise ValueError(f"n_atoms must be >= 2, got {self.n_atoms}")
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
+        if self.compile_target and not self.bf16_target:
+            raise ValueError("compile_target=True needs bf16_target=True (it compiles the bf16 target evaluation)")
         if not (0.0 < self.tau <= 1.0):
             raise ValueError(f"tau must lie in (0, 1] (1 = hard copies), got {self.tau!r}")
         if isinstance(self.observation_space, spaces.Dict) and self.n_steps > 1:
@@ -258,12 +271,19 @@ class MOMPO(OffPolicyAlgorithm):
             init_temperature=self.init_temperature,
             dual_learning_rate=self.dual_learning_rate,
         )
-        super()._setup_model()
+        with warnings.catch_warnings():
+            if "n_steps" in self.replay_buffer_kwargs:  # a loaded model: its buffer class already has them
+                warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
+            super()._setup_model()
         self._create_aliases()
+        # Filled by save() and read back by load(); kept as tensors for weights_only loading.
+        self.rng_state_torch = th.zeros(0, dtype=th.uint8)
+        self.rng_state_numpy = th.zeros(0, dtype=th.int64)
         self._epsilons = th.tensor([o.epsilon for o in self.objectives], dtype=th.float32, device=self.device)
         self._reward_columns = th.tensor([o.reward_index for o in self.reward_objectives], device=self.device)
         for objective in self.value_objectives:
             objective.to(self.device)
+        self._low_precision_target = None  # built at the first update (after any load)
 
     def _create_aliases(self) -> None:
         self.actor = self.policy.actor
@@ -275,12 +295,17 @@ class MOMPO(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         stats = []
-        for _ in range(gradient_steps):
-            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            stats.append(self._gradient_step(replay_data))
-            self._n_updates += 1
-            if self._n_updates % self.target_update_period == 0:
-                self._update_targets()
+        flushing = self.flush_denormal and th.set_flush_denormal(True)
+        try:
+            for _ in range(gradient_steps):
+                replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+                stats.append(self._gradient_step(replay_data))
+                self._n_updates += 1
+                if self._n_updates % self.target_update_period == 0:
+                    self._update_targets()
+        finally:
+            if flushing:
+                th.set_flush_denormal(False)
         if stats:
             self._record(th.stack(stats).mean(dim=0).tolist())
 
@@ -292,11 +317,21 @@ class MOMPO(OffPolicyAlgorithm):
                         p_target.copy_(p)
                 else:
                     polyak_update(online.parameters(), target.parameters(), self.tau)
+        if self._low_precision_target is not None:
+            self._low_precision_target.refresh()
 
-    def _target_precision(self):
-        if self.bf16_target:
-            return th.autocast(device_type=self.device.type, dtype=th.bfloat16)
-        return contextlib.nullcontext()
+    def set_parameters(self, *args, **kwargs) -> None:
+        super().set_parameters(*args, **kwargs)
+        if getattr(self, "_low_precision_target", None) is not None:
+            self._low_precision_target.refresh()
+
+    def _target_critic(self):
+        """The target critic's evaluator over many pairs: fp32 module, or its bf16 snapshot."""
+        if not self.bf16_target:
+            return self.critic_target
+        if self._low_precision_target is None:
+            self._low_precision_target = LowPrecisionCritic(self.critic_target, th.bfloat16, compile=self.compile_target)
+        return self._low_precision_target
 
     def _gradient_step(self, data: ReplayBufferSamples) -> th.Tensor:
         """One MO-MPO update; returns the stats vector (see ``_stat_names``)."""
@@ -314,8 +349,7 @@ class MOMPO(OffPolicyAlgorithm):
             batch, action_dim = mean_old.shape
             sampled = mean_old + stddev_old * th.randn((n, batch, action_dim), device=mean_old.device)  # [N, B, D]
             features = policy.extract_features(data.next_observations, policy.critic_features_extractor_target)  # [B, F]
-            with self._target_precision():
-                logits = self.critic_target(features.expand(n, *features.shape), sampled)  # [N, B, H, A]
+            logits = self._target_critic()(features.expand(n, *features.shape), sampled)  # [N, B, H, A]
             probs = th.softmax(logits.float(), dim=-1)  # [N, B, H, A]
             q_reward = probs @ atoms  # [N, B, H]
             bootstrap = probs.mean(dim=0)  # [B, H, A]: the mixture over the N samples
@@ -421,7 +455,8 @@ class MOMPO(OffPolicyAlgorithm):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "actor", "critic", "critic_target", "_epsilons", "_reward_columns"]
+        return [*super()._excluded_save_params(), "actor", "critic", "critic_target", "_epsilons", "_reward_columns",
+                "_low_precision_target"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts = ["policy", "actor.optimizer", "critic.optimizer", "policy.dual_optimizer"]
@@ -434,10 +469,7 @@ class MOMPO(OffPolicyAlgorithm):
         kind, keys, pos, has_gauss, cached = np.random.get_state()
         self.rng_state_numpy = th.tensor(np.concatenate([keys.astype(np.int64), [pos, has_gauss]]), dtype=th.int64)
         self._rng_cached_gaussian = float(cached)
-        try:
-            super().save(path, exclude=exclude, include=include)
-        finally:
-            del self.rng_state_torch, self.rng_state_numpy
+        super().save(path, exclude=exclude, include=include)
 
     @classmethod
     def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False, force_reset=True, **kwargs):

@@ -7,6 +7,7 @@ space's bounds (SB3's convention for its replay buffer). ``predict`` returns env
 from __future__ import annotations
 
 import copy
+import warnings
 from typing import Any
 
 import torch as th
@@ -70,6 +71,65 @@ class DistributionalCritic(nn.Module):
     def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
         hidden = self.torso(th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1))
         return self.logits(hidden).view(*features.shape[:-1], self.n_heads, self.n_atoms)
+
+
+def _mixed_precision_forward(
+    inputs: th.Tensor,  # [M, F + D] fp32
+    weights: list[tuple[th.Tensor, th.Tensor]],  # (W, b) in low precision, torso then logits
+    norm_weight: th.Tensor,
+    norm_bias: th.Tensor,
+    norm_eps: float,
+) -> th.Tensor:  # [M, H * A] fp32
+    """The critic's forward with low-precision matrix products and fp32 activations.
+
+    On CPUs, bf16 matrix products are fast (AMX) but bf16 tanh/ELU are not; computing the
+    activations in fp32 between bf16 products, fused by torch.compile, keeps both fast.
+    """
+    dtype = weights[0][0].dtype
+    hidden = F.linear(inputs.to(dtype), *weights[0]).float()
+    hidden = th.tanh(F.layer_norm(hidden, (hidden.shape[-1],), norm_weight, norm_bias, norm_eps))
+    for weight, bias in weights[1:-1]:
+        hidden = F.elu(F.linear(hidden.to(dtype), weight, bias).float())
+    return F.linear(hidden.to(dtype), *weights[-1]).float()
+
+
+class LowPrecisionCritic:
+    """A bf16 snapshot of a (target) critic for fast no-grad evaluation over many pairs.
+
+    Refreshed with :meth:`refresh` whenever the source critic changes (hard target updates
+    change it once per ``target_update_period`` updates, so the cast is amortised).
+    Optionally compiled with ``torch.compile`` (falls back to eager if compilation fails).
+    """
+
+    def __init__(self, critic: DistributionalCritic, dtype: th.dtype = th.bfloat16, compile: bool = False) -> None:
+        self.critic, self.dtype = critic, dtype
+        self.weights: list[tuple[th.Tensor, th.Tensor]] = []
+        self._forward = _mixed_precision_forward
+        if compile:
+            try:
+                self._forward = th.compile(_mixed_precision_forward, dynamic=False)
+            except Exception as err:  # pragma: no cover - depends on the toolchain
+                warnings.warn(f"torch.compile unavailable ({err}); using eager mixed precision")
+        self.refresh()
+
+    def refresh(self) -> None:
+        linears = [m for m in self.critic.torso if isinstance(m, nn.Linear)] + [self.critic.logits]
+        self.weights = [(m.weight.detach().to(self.dtype), m.bias.detach().to(self.dtype)) for m in linears]
+        self.norm = self.critic.torso[1]
+
+    def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:  # -> [..., H, A]
+        inputs = th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1)
+        lead = inputs.shape[:-1]
+        try:
+            out = self._forward(inputs.reshape(-1, inputs.shape[-1]), self.weights, self.norm.weight, self.norm.bias,
+                                self.norm.eps)  # fmt: skip
+        except Exception as err:  # pragma: no cover - compilation problems show up at the first call
+            if self._forward is _mixed_precision_forward:
+                raise
+            warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); using eager mixed precision")
+            self._forward = _mixed_precision_forward
+            return self(features, actions)
+        return out.view(*lead, self.critic.n_heads, self.critic.n_atoms)
 
 
 class Duals(nn.Module):
@@ -137,6 +197,9 @@ class MOMPOPolicy(BasePolicy):
     ) -> None:
         if use_sde:
             raise ValueError("MOMPO does not support gSDE (use_sde=True)")
+        optimizer_kwargs = dict(optimizer_kwargs or {})
+        if optimizer_class is th.optim.Adam and not {"fused", "foreach"} & set(optimizer_kwargs):
+            optimizer_kwargs["fused"] = True  # one kernel for all parameters: ~3x faster steps on CPU
         super().__init__(
             observation_space,
             action_space,
@@ -200,7 +263,7 @@ class MOMPOPolicy(BasePolicy):
         critic_params = list(self.critic_features_extractor.parameters()) + list(self.critic.parameters())
         self.actor.optimizer = self.optimizer_class(actor_params, lr=lr_schedule(1), **self.optimizer_kwargs)
         self.critic.optimizer = self.optimizer_class(critic_params, lr=lr_schedule(1), **self.optimizer_kwargs)
-        self.dual_optimizer = th.optim.Adam(self.duals.parameters(), lr=self.dual_learning_rate)
+        self.dual_optimizer = th.optim.Adam(self.duals.parameters(), lr=self.dual_learning_rate, fused=True)
 
     # ---------------------------------------------------------------- structure
     def online_target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:

@@ -1,0 +1,120 @@
+"""Time one MOMPO gradient update against one SB3 SAC gradient update, same process.
+
+Humanoid dimensions (obs 67, act 21), batch 256, the paper's networks: policy (256, 256, 256)
+and critic (512, 512, 256) for both. MOMPO: N = 20 action samples, 51 atoms, the task
+objective plus two value objectives (the action penalty and a frozen Gaussian "teacher"
+with the policy's architecture, as the teacher objectives of the paper). SAC: its defaults
+(two critics, automatic entropy). Both sample from a replay buffer filled with random
+transitions; rounds alternate between the two and the median time per update is reported.
+
+    python benchmarks/update_speed.py                  # fp32 and bf16 target pass
+    python benchmarks/update_speed.py --threads 2 --updates 50 --rounds 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import SAC
+
+from mompo_sb3 import MOMPO, ValueObjective
+from mompo_sb3.losses import gaussian_log_prob
+from mompo_sb3.policies import GaussianActor
+
+OBS_DIM, ACT_DIM = 67, 21
+
+
+class ShapeEnv(gym.Env):
+    """An env with humanoid-shaped spaces and no dynamics (only its spaces are used)."""
+
+    observation_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32)
+    action_space = spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        return self.observation_space.sample(), 0.0, False, False, {}
+
+
+class FrozenGaussianObjective(ValueObjective):
+    """Q(s, a) = log N(a; mu(s), sigma(s)) of a frozen random network (a stand-in teacher)."""
+
+    def __init__(self, name: str = "teacher", epsilon: float = 0.1) -> None:
+        super().__init__(name, epsilon)
+        self.net = GaussianActor(OBS_DIM, ACT_DIM, [256, 256, 256], 0.5, 1e-6).requires_grad_(False)
+
+    def q_values(self, observations, actions):
+        mean, stddev = self.net(observations)
+        return gaussian_log_prob(actions, mean, stddev)
+
+
+def fill(model, n: int, rng: np.random.Generator) -> None:
+    buffer = model.replay_buffer
+    obs = rng.standard_normal((n + 1, OBS_DIM)).astype(np.float32)
+    actions = rng.uniform(-1, 1, (n, ACT_DIM)).astype(np.float32)
+    rewards = rng.uniform(0, 1, n).astype(np.float32)
+    for i in range(n):
+        buffer.add(obs[i : i + 1], obs[i + 1 : i + 2], actions[i : i + 1], rewards[i : i + 1], np.zeros(1), [{}])
+    model._logger = None
+    from stable_baselines3.common.logger import configure
+
+    model.set_logger(configure(None, []))
+
+
+def time_updates(model, updates: int) -> float:
+    start = time.perf_counter()
+    model.train(gradient_steps=updates, batch_size=256)
+    return (time.perf_counter() - start) / updates
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--updates", type=int, default=40, help="updates per timing round")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--target", type=float, default=0.75, help="target ratio MOMPO / SAC")
+    args = parser.parse_args()
+    th.set_num_threads(args.threads)
+    rng = np.random.default_rng(0)
+    env = ShapeEnv()
+    net_arch = dict(pi=[256, 256, 256], qf=[512, 512, 256])
+    sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
+    variants = {
+        "fp32": MOMPO("MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0),
+        "bf16 target": MOMPO(
+            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
+            bf16_target=True,
+        ),
+        "bf16+compile": MOMPO(
+            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
+            bf16_target=True, compile_target=True,
+        ),  # fmt: skip
+    }
+    for model in (sac, *variants.values()):
+        fill(model, 5000, rng)
+        time_updates(model, 5)  # warm-up
+    times = {"SAC": [], **{name: [] for name in variants}}
+    for _ in range(args.rounds):
+        times["SAC"].append(time_updates(sac, args.updates))
+        for name, model in variants.items():
+            times[name].append(time_updates(model, args.updates))
+    sac_time = statistics.median(times["SAC"])
+    print(f"threads={args.threads} batch=256 N=20 obs={OBS_DIM} act={ACT_DIM} (median of {args.rounds} x {args.updates} updates)")
+    print(f"{'update':<22}{'ms/update':>10}{'ratio vs SAC':>14}")
+    print(f"{'SAC':<22}{1000 * sac_time:>10.1f}{1.0:>13.2f}x")
+    for name in variants:
+        t = statistics.median(times[name])
+        mark = "ok" if t / sac_time <= args.target else f"above target {args.target}x"
+        print(f"{'MOMPO ' + name:<22}{1000 * t:>10.1f}{t / sac_time:>13.2f}x  {mark}")
+
+
+if __name__ == "__main__":
+    main()
