@@ -19,7 +19,15 @@ from mompo_sb3.losses import (
     temperature_dual,
 )
 
-th.set_default_dtype(th.float64)
+
+
+@pytest.fixture(autouse=True)
+def float64_default():
+    """These tests compare against closed forms: run them in float64, then restore."""
+    previous = th.get_default_dtype()
+    th.set_default_dtype(th.float64)
+    yield
+    th.set_default_dtype(previous)
 
 
 def solve_dual(q, epsilon, steps=3000, lr=0.05):
