@@ -90,12 +90,23 @@ def main() -> None:
     variants = {
         "fp32": MOMPO("MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0),
         "bf16 target": MOMPO(
-            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
+            "MlpPolicy",
+            env,
+            buffer_size=20_000,
+            value_objectives=[FrozenGaussianObjective()],
+            n_steps=1,
+            seed=0,
             bf16_target=True,
         ),
         "bf16+compile": MOMPO(
-            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
-            bf16_target=True, compile_target=True,
+            "MlpPolicy",
+            env,
+            buffer_size=20_000,
+            value_objectives=[FrozenGaussianObjective()],
+            n_steps=1,
+            seed=0,
+            bf16_target=True,
+            compile_target=True,
         ),  # fmt: skip
     }
     for model in (sac, *variants.values()):
@@ -107,7 +118,9 @@ def main() -> None:
         for name, model in variants.items():
             times[name].append(time_updates(model, args.updates))
     sac_time = statistics.median(times["SAC"])
-    print(f"threads={args.threads} batch=256 N=20 obs={OBS_DIM} act={ACT_DIM} (median of {args.rounds} x {args.updates} updates)")
+    print(
+        f"threads={args.threads} batch=256 N=20 obs={OBS_DIM} act={ACT_DIM} (median of {args.rounds} x {args.updates} updates)"
+    )
     print(f"{'update':<22}{'ms/update':>10}{'ratio vs SAC':>14}")
     print(f"{'SAC':<22}{1000 * sac_time:>10.1f}{1.0:>13.2f}x")
     for name in variants:

@@ -4,6 +4,7 @@ from mompo_sb3.losses import categorical_l2_project, mstep_loss, per_state_tempe
 from mompo_sb3.mompo import MOMPO, NonFiniteError
 from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
 from mompo_sb3.policies import MlpPolicy, MOMPOPolicy, MultiInputMOMPOPolicy, MultiInputPolicy
+from mompo_sb3.teachers import SwitchingTeacher, Teacher, TeacherLoadError, TeacherObjective
 
 __version__ = "0.1.0"
 
@@ -17,6 +18,10 @@ __all__ = [
     "NonFiniteError",
     "Objective",
     "RewardObjective",
+    "SwitchingTeacher",
+    "Teacher",
+    "TeacherLoadError",
+    "TeacherObjective",
     "ValueObjective",
     "categorical_l2_project",
     "mstep_loss",

@@ -121,6 +121,62 @@ def per_state_temperature(
     return th.exp(0.5 * (low + high)) * scale
 
 
+class LearnedEpsilonResult(NamedTuple):
+    weights: th.Tensor  # [L, N, B] q_l, differentiable in the bounds (through the temperatures)
+    temperatures: th.Tensor  # [L, B] per-state temperatures, no gradient
+    kl: th.Tensor  # [L] mean_s KL(q_l || uniform), no gradient
+    epsilons: th.Tensor  # [B, L] the bounds used
+
+
+def learned_epsilon_estep(
+    q_values: th.Tensor,  # [L, N, B]
+    epsilons: th.Tensor,  # [B, L] per-state bounds (with gradient to whatever produced them)
+    iterations: int = 30,
+    min_epsilon: float = 1e-4,
+) -> LearnedEpsilonResult:
+    """E-step with per-state, policy-chosen bounds: a per-state temperature eta_l(s) solves
+    KL(q_l(s) || uniform) = epsilon_l(s) exactly (bisection), so the bound is honoured in every state.
+
+    The weights carry the gradient of the bound through the temperature by the implicit
+    function theorem: KL(eta) = epsilon gives d eta / d epsilon = 1 / (dKL/d eta) with
+    dKL/d eta = -Var_q(Q) / eta^3. ``eta`` enters the softmax as
+    ``eta* + (epsilon - sg(epsilon)) * sg(d eta / d epsilon)``: its value is eta*, its gradient exact.
+    """
+    n_samples = q_values.shape[1]
+    eps = epsilons.t().clamp(min_epsilon, math.log(n_samples) - 1e-3)  # [L, B]
+    q = q_values.detach()
+    with th.no_grad():
+        eta = th.stack([per_state_temperature(q[i], eps[i].detach(), iterations) for i in range(q.shape[0])])  # [L, B]
+        weights = F.softmax(q / eta[:, None], dim=1)  # [L, N, B]
+        mean_q = (weights * q).sum(dim=1, keepdim=True)
+        variance = (weights * (q - mean_q).pow(2)).sum(dim=1).clamp_min(1e-12)  # [L, B]
+        d_eta = -eta.pow(3) / variance
+        log_weights = F.log_softmax(q / eta[:, None], dim=1)
+        kl = (weights * (log_weights + math.log(n_samples))).sum(dim=1).mean(dim=1)
+    eta_with_grad = eta + (eps - eps.detach()) * d_eta
+    weights_with_grad = F.softmax(q / eta_with_grad[:, None], dim=1)
+    return LearnedEpsilonResult(weights_with_grad, eta, kl, eps.t())
+
+
+def learned_epsilon_objective(
+    learned_weights: th.Tensor,  # [L, N, B] with gradient to the bounds
+    fixed_weights: th.Tensor,  # [N, B] sum of the other objectives' q_k, constants
+    task_q: th.Tensor,  # [N, B] task critic's Q on the samples
+    n_objectives: int,
+) -> th.Tensor:
+    """Expected task value of the combined improved distribution ``(sum_k q_k) / K``, per state
+    standardised (so it is invariant to the scale and per-state shift of the task Q), batch mean.
+
+    Its gradient in epsilon_l(s) is proportional to the covariance, under q_l, of the teacher's
+    log-density and the task Q: a bound grows where its teacher's preferred actions are worth
+    more to the task, and shrinks where they are worth less.
+    """
+    q = task_q.detach()
+    standardised = (q - q.mean(dim=0, keepdim=True)) / q.std(dim=0, keepdim=True).clamp_min(1e-6)
+    combined = (fixed_weights.detach() + learned_weights.sum(dim=0)) / n_objectives  # [N, B]
+    return (combined * standardised).sum(dim=0).mean()
+
+
 # --------------------------------------------------------------------------- M-step
 class MStepResult(NamedTuple):
     policy_loss: th.Tensor  # scalar, weighted maximum likelihood (gradient to mean and stddev)
@@ -194,6 +250,8 @@ __all__ = [
     "decoupled_kl",
     "gaussian_log_prob",
     "inverse_softplus_dual",
+    "learned_epsilon_estep",
+    "learned_epsilon_objective",
     "mstep_loss",
     "per_state_temperature",
     "softplus_dual",

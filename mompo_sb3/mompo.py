@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -22,11 +22,14 @@ from mompo_sb3.losses import (
     DUAL_PARAMETER_FLOOR,
     categorical_cross_entropy,
     categorical_l2_project,
+    learned_epsilon_estep,
+    learned_epsilon_objective,
     mstep_loss,
     temperature_dual,
 )
 from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
 from mompo_sb3.policies import LowPrecisionCritic, MOMPOPolicy, MultiInputMOMPOPolicy
+from mompo_sb3.teachers import TeacherObjective, build_teacher_objectives
 
 SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
 
@@ -73,6 +76,14 @@ class MOMPO(OffPolicyAlgorithm):
     :param action_penalty_epsilon: bound of the action-penalty objective
         ``-||a - clip(a)||`` (acme's default 1e-3; ``None`` disables it).
     :param value_objectives: extra :class:`~mompo_sb3.objectives.ValueObjective` (e.g. teachers).
+    :param teachers: frozen teacher policies (:class:`~mompo_sb3.teachers.Teacher`,
+        :class:`~mompo_sb3.teachers.SwitchingTeacher`, or paths of SB3 zips), a list (named
+        ``teacher_0``, ...) or a mapping name -> teacher. Each becomes the value objective
+        ``Q_T = log pi_T(a|s)`` with its own bound and temperature (parallel composition).
+    :param teacher_epsilon: one bound for all teachers, one per teacher, or ``"learned"``: the
+        policy chooses a per-state bound epsilon_i(o) in [0, teacher_epsilon_max] through a
+        bottleneck head (see docs/teachers.md). A negative bound moves away from that teacher.
+    :param teacher_epsilon_max: the upper end of learned teacher bounds (< log N).
     :param n_action_samples: N, actions sampled per state in the E-step.
     :param epsilon_mean, epsilon_stddev: M-step trust-region bounds per action dimension.
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
@@ -122,6 +133,9 @@ class MOMPO(OffPolicyAlgorithm):
         vector_reward_names: Sequence[str] | None = None,
         action_penalty_epsilon: float | None = 1e-3,
         value_objectives: Sequence[ValueObjective] = (),
+        teachers: Sequence[Any] | Mapping[str, Any] = (),
+        teacher_epsilon: float | Sequence[float] | str = 0.1,
+        teacher_epsilon_max: float = 1.0,
         n_action_samples: int = 20,
         epsilon_mean: float = 5e-3,
         epsilon_stddev: float = 5e-6,
@@ -179,9 +193,12 @@ class MOMPO(OffPolicyAlgorithm):
         self.bf16_target = bool(bf16_target)
         self.compile_target = bool(compile_target)
         self.flush_denormal = bool(flush_denormal)
+        self.teacher_epsilon_max = float(teacher_epsilon_max)
+        teacher_objectives = build_teacher_objectives(teachers, teacher_epsilon)
         self.objectives = self._build_objectives(
-            epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon, value_objectives
-        )
+            epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon,
+            [*value_objectives, *teacher_objectives],
+        )  # fmt: skip
         if _init_setup_model:
             self._setup_model()
 
@@ -229,6 +246,9 @@ class MOMPO(OffPolicyAlgorithm):
             raise ValueError(f"n_atoms must be >= 2, got {self.n_atoms}")
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
+        if any(o.learned for o in self.objectives) and not (0.0 < self.teacher_epsilon_max < math.log(self.n_action_samples)):
+            raise ValueError(f"teacher_epsilon_max must lie in (0, log N) = (0, {math.log(self.n_action_samples):.3f}), "
+                             f"got {self.teacher_epsilon_max!r}")  # fmt: skip
         if self.compile_target and not self.bf16_target:
             raise ValueError("compile_target=True needs bf16_target=True (it compiles the bf16 target evaluation)")
         if not (0.0 < self.tau <= 1.0):
@@ -239,6 +259,9 @@ class MOMPO(OffPolicyAlgorithm):
             )
         if self.n_vector_rewards and isinstance(self.observation_space, spaces.Dict):
             raise ValueError("vector-reward objectives need a Box observation space")
+
+    def _learned_indices(self) -> list[int]:
+        return [k for k, o in enumerate(self.objectives) if o.learned]
 
     @property
     def reward_objectives(self) -> list[RewardObjective]:
@@ -262,7 +285,12 @@ class MOMPO(OffPolicyAlgorithm):
                 "n_steps": self.n_steps,
                 "gamma": self.gamma,
             }
+        for objective in self.value_objectives:
+            if isinstance(objective, TeacherObjective):
+                objective.bind(self.observation_space, self.action_space)
         self.policy_kwargs.update(
+            n_learned_epsilons=len(self._learned_indices()),
+            epsilon_max=self.teacher_epsilon_max,
             n_reward_heads=len(self.reward_objectives),
             n_objectives=len(self.objectives),
             n_atoms=self.n_atoms,
@@ -279,7 +307,10 @@ class MOMPO(OffPolicyAlgorithm):
         # Filled by save() and read back by load(); kept as tensors for weights_only loading.
         self.rng_state_torch = th.zeros(0, dtype=th.uint8)
         self.rng_state_numpy = th.zeros(0, dtype=th.int64)
-        self._epsilons = th.tensor([o.epsilon for o in self.objectives], dtype=th.float32, device=self.device)
+        self._epsilons = th.tensor([o.kl_bound for o in self.objectives], dtype=th.float32, device=self.device)
+        learned = self._learned_indices()
+        self._fixed_index = th.tensor([k for k in range(len(self.objectives)) if k not in learned], device=self.device)
+        self._learned_index = th.tensor(learned, dtype=th.long, device=self.device)
         self._reward_columns = th.tensor([o.reward_index for o in self.reward_objectives], device=self.device)
         for objective in self.value_objectives:
             objective.to(self.device)
@@ -363,20 +394,45 @@ class MOMPO(OffPolicyAlgorithm):
         critic_features = policy.extract_features(data.observations, policy.critic_features_extractor)
         critic_loss = categorical_cross_entropy(self.critic(critic_features, data.actions), target_probs)
 
-        # E-step: one temperature dual per objective; combined weights are the sum of the q_k.
+        # M-step inputs: the online policy at s' (its encoder output feeds learned epsilons).
+        actor_features = policy.extract_features(data.next_observations, policy.actor_features_extractor)
+        mean, stddev, hidden = self.actor.forward_with_hidden(actor_features)  # [B, D], [B, D], [B, H]
+
+        # E-step: one temperature dual per objective with a fixed bound; combined weights are the sum of the q_k.
         temperatures = policy.duals.temperatures()  # [K]
-        estep = temperature_dual(q_values, temperatures, self._epsilons)
-        weights = estep.weights.sum(dim=0)  # [N, B]
+        n_learned = self._learned_index.numel()
+        if n_learned:
+            estep = temperature_dual(
+                q_values[self._fixed_index], temperatures[self._fixed_index], self._epsilons[self._fixed_index]
+            )
+            learned = learned_epsilon_estep(q_values[self._learned_index], self.actor.epsilon_head(hidden.detach()))
+            weights = estep.weights.sum(dim=0) + learned.weights.detach().sum(dim=0)  # [N, B]
+            # The bounds' learning signal: the task value of the combined improved distribution.
+            epsilon_loss = -learned_epsilon_objective(learned.weights, estep.weights.sum(dim=0), q_values[0],
+                                                      len(self.objectives))  # fmt: skip
+            all_temperatures = temperatures.detach().clone()
+            all_temperatures[self._learned_index] = learned.temperatures.mean(dim=1)
+            all_kl = th.zeros_like(self._epsilons)
+            all_kl[self._fixed_index] = estep.kl
+            all_kl[self._learned_index] = learned.kl
+            bounds = self._epsilons.clone()
+            bounds[self._learned_index] = learned.epsilons.detach().mean(dim=0)
+            kl_rel = all_kl / bounds.clamp_min(1e-8)
+        else:
+            estep = temperature_dual(q_values, temperatures, self._epsilons)
+            weights = estep.weights.sum(dim=0)  # [N, B]
+            epsilon_loss = th.zeros((), device=weights.device)
+            all_temperatures, kl_rel, bounds = temperatures.detach(), estep.kl / self._epsilons, self._epsilons
 
         # M-step: weighted maximum likelihood with decoupled trust regions.
-        mean, stddev = policy.distribution(data.next_observations)  # [B, D]
         alpha_mean, alpha_stddev = policy.duals.alphas()
         mstep = mstep_loss(
             sampled, weights, mean, stddev, mean_old, stddev_old, alpha_mean, alpha_stddev,
             self.epsilon_mean, self.epsilon_stddev,
         )  # fmt: skip
 
-        losses = th.stack([critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, estep.temperature_loss])
+        losses = th.stack([critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, estep.temperature_loss,
+                           epsilon_loss])  # fmt: skip
         total = losses.sum()
         optimizers = (self.actor.optimizer, self.critic.optimizer, policy.dual_optimizer)
         for optimizer in optimizers:
@@ -402,14 +458,15 @@ class MOMPO(OffPolicyAlgorithm):
                     alpha_mean.detach().mean().reshape(1),
                     alpha_stddev.detach().mean().reshape(1),
                     stddev.detach().mean().reshape(1),
-                    temperatures.detach(),
-                    estep.kl / self._epsilons,
+                    all_temperatures,
+                    kl_rel,
                     q_values.mean(dim=(1, 2)),
+                    bounds[self._learned_index],
                 ]
             )
 
-    _CHECK_NAMES = ("critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "policy gradient norm",
-                    "critic gradient norm")  # fmt: skip
+    _CHECK_NAMES = ("critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "epsilon_loss",
+                    "policy gradient norm", "critic gradient norm")  # fmt: skip
 
     def _raise_non_finite(self, checks: th.Tensor) -> None:
         bad = [
@@ -424,10 +481,11 @@ class MOMPO(OffPolicyAlgorithm):
         )
 
     def _stat_names(self) -> list[str]:
-        names = ["critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "kl_mean", "kl_stddev",
-                 "alpha_mean", "alpha_stddev", "policy_stddev"]  # fmt: skip
+        names = ["critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "epsilon_loss", "kl_mean",
+                 "kl_stddev", "alpha_mean", "alpha_stddev", "policy_stddev"]  # fmt: skip
         for field in ("temperature", "kl_q_rel", "q_mean"):
             names += [f"{o.name}/{field}" for o in self.objectives]
+        names += [f"{self.objectives[k].name}/epsilon" for k in self._learned_indices()]
         return names
 
     def _record(self, values: list[float]) -> None:
@@ -455,8 +513,17 @@ class MOMPO(OffPolicyAlgorithm):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "actor", "critic", "critic_target", "_epsilons", "_reward_columns",
-                "_low_precision_target"]
+        return [
+            *super()._excluded_save_params(),
+            "actor",
+            "critic",
+            "critic_target",
+            "_epsilons",
+            "_reward_columns",
+            "_fixed_index",
+            "_learned_index",
+            "_low_precision_target",
+        ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts = ["policy", "actor.optimizer", "critic.optimizer", "policy.dual_optimizer"]
@@ -479,6 +546,12 @@ class MOMPO(OffPolicyAlgorithm):
         )  # fmt: skip
         model._restore_rng_state()
         return model
+
+    def teacher_epsilons(self, observation: np.ndarray) -> np.ndarray:
+        """The agent-chosen teacher bounds epsilon_i(o) for observations [B, ...] -> [B, n_teachers]."""
+        obs_tensor, _ = self.policy.obs_to_tensor(observation)
+        with th.no_grad():
+            return self.policy.teacher_epsilons(obs_tensor).cpu().numpy()
 
     def _restore_rng_state(self) -> None:
         torch_state = getattr(self, "rng_state_torch", None)

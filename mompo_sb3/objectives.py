@@ -42,6 +42,13 @@ class Objective:
     name: str
     epsilon: float
 
+    @property
+    def kl_bound(self) -> float:
+        """The positive KL bound used by the E-step (``|epsilon|`` where a sign has a meaning)."""
+        return self.epsilon
+
+    learned: bool = dataclasses.field(default=False, init=False, repr=False)  # per-state, policy-chosen bound
+
     def validate(self, n_action_samples: int) -> None:
         if not self.name or not isinstance(self.name, str) or "/" in self.name:
             raise ValueError(f"objective names must be non-empty strings without '/', got {self.name!r}")

@@ -34,10 +34,31 @@ def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int]) -> nn.Seq
     return nn.Sequential(*layers)
 
 
-class GaussianActor(nn.Module):
-    """Diagonal Gaussian: mean (no squashing, small init) and stddev = sp(x) * init_std / sp(0) + min_std."""
+class EpsilonHead(nn.Module):
+    """The paper's bottleneck (32, 16, ReLU) from the policy encoder to per-state teacher bounds.
 
-    def __init__(self, features_dim: int, action_dim: int, net_arch, init_std: float, min_std: float) -> None:
+    Output ``epsilon_i(o) = epsilon_max * (tanh(x_i) + 1) / 2`` in [0, epsilon_max].
+    """
+
+    def __init__(self, hidden_dim: int, n_outputs: int, epsilon_max: float) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(hidden_dim, 32), nn.ReLU(), nn.Linear(32, 16), nn.ReLU(), nn.Linear(16, n_outputs))
+        nn.init.zeros_(self.net[-1].weight)
+        nn.init.zeros_(self.net[-1].bias)  # start at epsilon_max / 2
+        self.epsilon_max = float(epsilon_max)
+
+    def forward(self, hidden: th.Tensor) -> th.Tensor:  # [B, n_outputs]
+        return self.epsilon_max * 0.5 * (th.tanh(self.net(hidden)) + 1.0)
+
+
+class GaussianActor(nn.Module):
+    """Diagonal Gaussian: mean (no squashing, small init) and stddev = sp(x) * init_std / sp(0) + min_std.
+
+    With ``n_epsilons > 0`` it also carries an :class:`EpsilonHead` (agent-chosen teacher bounds).
+    """
+
+    def __init__(self, features_dim: int, action_dim: int, net_arch, init_std: float, min_std: float,
+                 n_epsilons: int = 0, epsilon_max: float = 1.0) -> None:  # fmt: skip
         super().__init__()
         self.encoder = layer_norm_mlp(features_dim, net_arch)
         self.mean_head = nn.Linear(net_arch[-1], action_dim)
@@ -47,11 +68,16 @@ class GaussianActor(nn.Module):
             nn.init.zeros_(head.bias)
         self.init_std, self.min_std = init_std, min_std
         self._std_scale = init_std / F.softplus(th.zeros(())).item()
+        self.epsilon_head = EpsilonHead(net_arch[-1], n_epsilons, epsilon_max) if n_epsilons else None
+
+    def forward_with_hidden(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        hidden = self.encoder(features)  # [B, H]
+        stddev = F.softplus(self.stddev_head(hidden)) * self._std_scale + self.min_std
+        return self.mean_head(hidden), stddev, hidden
 
     def forward(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor]:  # ([B, D], [B, D])
-        hidden = self.encoder(features)
-        stddev = F.softplus(self.stddev_head(hidden)) * self._std_scale + self.min_std
-        return self.mean_head(hidden), stddev
+        mean, stddev, _ = self.forward_with_hidden(features)
+        return mean, stddev
 
 
 class DistributionalCritic(nn.Module):
@@ -188,6 +214,8 @@ class MOMPOPolicy(BasePolicy):
         init_alpha_stddev: float = 10.0,
         per_dim_constraining: bool = True,
         dual_learning_rate: float = 1e-2,
+        n_learned_epsilons: int = 0,
+        epsilon_max: float = 1.0,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
@@ -237,6 +265,7 @@ class MOMPOPolicy(BasePolicy):
             per_dim_constraining=bool(per_dim_constraining),
         )
         self.dual_learning_rate = float(dual_learning_rate)
+        self.n_learned_epsilons, self.epsilon_max = int(n_learned_epsilons), float(epsilon_max)
         self.register_buffer("atoms", th.linspace(self.v_min, self.v_max, self.n_atoms), persistent=False)
         low, high = th.as_tensor(action_space.low, dtype=th.float32), th.as_tensor(action_space.high, dtype=th.float32)
         self.register_buffer("action_low", low, persistent=False)
@@ -248,7 +277,8 @@ class MOMPOPolicy(BasePolicy):
         self.actor_features_extractor = self.make_features_extractor()
         self.critic_features_extractor = self.make_features_extractor()
         features_dim = self.actor_features_extractor.features_dim
-        self.actor = GaussianActor(features_dim, action_dim, self.net_arch["pi"], self.init_std, self.min_std)
+        self.actor = GaussianActor(features_dim, action_dim, self.net_arch["pi"], self.init_std, self.min_std,
+                                   self.n_learned_epsilons, self.epsilon_max)  # fmt: skip
         self.critic = DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms)
         self.duals = Duals(self.n_objectives, action_dim, **self.dual_kwargs)
         # Targets: hard copies, never trained directly.
@@ -289,6 +319,8 @@ class MOMPOPolicy(BasePolicy):
             init_std=self.init_std,
             min_std=self.min_std,
             dual_learning_rate=self.dual_learning_rate,
+            n_learned_epsilons=self.n_learned_epsilons,
+            epsilon_max=self.epsilon_max,
             features_extractor_class=self.features_extractor_class,
             features_extractor_kwargs=self.features_extractor_kwargs,
             **self.dual_kwargs,
@@ -308,6 +340,14 @@ class MOMPOPolicy(BasePolicy):
             return self.actor_target(features)
         features = self.extract_features(obs, self.actor_features_extractor)
         return self.actor(features)
+
+    def teacher_epsilons(self, obs: PyTorchObs) -> th.Tensor:
+        """The agent-chosen teacher bounds epsilon_i(o) [B, n_learned_epsilons] of the online policy."""
+        if self.actor.epsilon_head is None:
+            raise ValueError("this policy has no learned teacher epsilons (teacher_epsilon was not 'learned')")
+        features = self.extract_features(obs, self.actor_features_extractor)
+        _, _, hidden = self.actor.forward_with_hidden(features)
+        return self.actor.epsilon_head(hidden)
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         mean, stddev = self.distribution(observation)

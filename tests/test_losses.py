@@ -20,7 +20,6 @@ from mompo_sb3.losses import (
 )
 
 
-
 @pytest.fixture(autouse=True)
 def float64_default():
     """These tests compare against closed forms: run them in float64, then restore."""
@@ -39,7 +38,9 @@ def solve_dual(q, epsilon, steps=3000, lr=0.05):
         result = temperature_dual(q[None], softplus_dual(parameter), th.tensor([epsilon]))
         result.temperature_loss.backward()
         optimizer.step()
-    return softplus_dual(parameter).detach(), temperature_dual(q[None], softplus_dual(parameter).detach(), th.tensor([epsilon]))
+    return softplus_dual(parameter).detach(), temperature_dual(
+        q[None], softplus_dual(parameter).detach(), th.tensor([epsilon])
+    )
 
 
 def test_dual_gradient_is_epsilon_minus_kl():

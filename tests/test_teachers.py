@@ -1,0 +1,247 @@
+"""Teachers: safe loading, exact log-densities, composition, and teacher objectives in MOMPO."""
+
+from __future__ import annotations
+
+import base64
+import json
+import pickle
+import subprocess
+import sys
+import zipfile
+
+import gymnasium as gym
+import mompo_envs  # noqa: F401
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import PPO, SAC, TD3
+
+from mompo_sb3 import MOMPO, SwitchingTeacher, Teacher, TeacherLoadError
+from mompo_sb3.losses import learned_epsilon_estep, learned_epsilon_objective
+from mompo_sb3.teachers import TeacherObjective
+
+SMALL = dict(policy_kwargs=dict(net_arch=dict(pi=[32, 32], qf=[32, 32])), learning_starts=50, batch_size=32,
+             buffer_size=5000, train_freq=1, n_action_samples=8, target_update_period=10)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def zips(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("teachers")
+    paths = {}
+    sac = SAC("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[16, 16]), seed=0)
+    sac.learn(300)
+    sac.save(folder / "sac")
+    paths["sac"] = (folder / "sac.zip", sac)
+    ppo = PPO("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[16, 16]), n_steps=64, batch_size=32, seed=0)
+    ppo.learn(128)
+    ppo.save(folder / "ppo")
+    paths["ppo"] = (folder / "ppo.zip", ppo)
+    mompo = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    mompo.learn(100)
+    mompo.save(folder / "mompo")
+    paths["mompo"] = (folder / "mompo.zip", mompo)
+    td3 = TD3("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[16, 16]), seed=0)
+    td3.save(folder / "td3")
+    paths["td3"] = (folder / "td3.zip", td3)
+    return paths
+
+
+def source_log_prob(kind, model, obs, actions):
+    with th.no_grad():
+        if kind == "sac":
+            mean, log_std, _ = model.actor.get_action_dist_params(obs)
+            return model.actor.action_dist.proba_distribution(mean, log_std).log_prob(actions)
+        if kind == "ppo":
+            return model.policy.get_distribution(obs).log_prob(actions)
+        mean, std = model.policy.distribution(obs)
+        return th.distributions.Normal(mean, std).log_prob(actions).sum(-1)
+
+
+@pytest.mark.parametrize("kind", ["sac", "ppo", "mompo"])
+def test_log_prob_matches_the_source_policy(zips, kind):
+    path, model = zips[kind]
+    teacher = Teacher.load(path)
+    gen = th.Generator().manual_seed(0)
+    obs = th.randn(64, 3, generator=gen)
+    actions = th.rand(64, 1, generator=gen) * 1.8 - 0.9
+    expected = source_log_prob(kind, model, obs, actions)
+    assert th.allclose(teacher.log_prob(obs, actions), expected, atol=1e-5), kind
+    batched = teacher.log_prob(obs, actions.unsqueeze(0).expand(5, -1, -1))
+    assert batched.shape == (5, 64) and th.allclose(batched[3], expected, atol=1e-5)
+    assert not any(p.requires_grad for p in teacher.parameters())
+
+
+def test_deterministic_policies_are_refused(zips):
+    with pytest.raises(TeacherLoadError, match="deterministic; KL.*undefined"):
+        Teacher.load(zips["td3"][0])
+
+
+def test_missing_and_corrupt_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        Teacher.load(tmp_path / "nothing.zip")
+    (tmp_path / "bad.zip").write_bytes(b"not a zip")
+    with pytest.raises(TeacherLoadError, match="not a valid zip"):
+        Teacher.load(tmp_path / "bad.zip")
+    with zipfile.ZipFile(tmp_path / "empty.zip", "w") as archive:
+        archive.writestr("hello", "x")
+    with pytest.raises(TeacherLoadError, match="not an SB3 model zip"):
+        Teacher.load(tmp_path / "empty.zip")
+
+
+class _Exploit:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))  # creating the file proves the pickle ran
+
+
+def test_malicious_zip_does_not_execute(zips, tmp_path):
+    source, _ = zips["sac"]
+    marker = tmp_path / "pwned"
+    planted = tmp_path / "planted.zip"
+    with zipfile.ZipFile(source) as original, zipfile.ZipFile(planted, "w") as out:
+        for item in original.namelist():
+            payload = original.read(item)
+            if item == "data":
+                data = json.loads(payload)
+                data["policy_class"][":serialized:"] = base64.b64encode(pickle.dumps(_Exploit(str(marker)))).decode()
+                data["observation_space"][":serialized:"] = data["policy_class"][":serialized:"]
+                payload = json.dumps(data).encode()
+            out.writestr(item, payload)
+    teacher = Teacher.load(planted)
+    assert not marker.exists()
+    assert teacher.kind == "sac"
+    # The planted pickle is live: SB3's own loader runs it (in a subprocess, to keep this one clean).
+    code = f"from stable_baselines3 import SAC\ntry:\n    SAC.load({str(planted)!r})\nexcept Exception:\n    pass\n"
+    subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, timeout=120)
+    assert marker.exists()
+
+
+def test_space_mismatch_names_both_shapes(zips):
+    with pytest.raises(ValueError, match=r"observation space has shape \(3,\), the learner's env \(4,\)"):
+        MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", teachers=[zips["sac"][0]], **SMALL)
+
+
+def test_vecnormalize_statistics(zips):
+    teacher = Teacher.load(zips["mompo"][0])
+    obs = th.randn(8, 3)
+    plain = teacher.log_prob(obs * 2 + 1, th.zeros(8, 1))
+    teacher.with_vecnormalize(np.ones(3), np.full(3, 4.0 - 1e-8), clip_obs=100.0)
+    assert th.allclose(teacher.log_prob(obs * 2 + 1, th.zeros(8, 1)), teacher.log_prob(obs * 2 + 1, th.zeros(8, 1)))
+    normalised = Teacher.load(zips["mompo"][0]).log_prob(obs, th.zeros(8, 1))
+    assert th.allclose(teacher.log_prob(obs * 2 + 1, th.zeros(8, 1)), normalised, atol=1e-5)
+    assert not th.allclose(plain, normalised)
+    with pytest.raises(ValueError, match="shapes"):
+        teacher.with_vecnormalize(np.zeros(2), np.ones(2))
+
+
+def test_switching_teacher_picks_per_state(zips):
+    sac, ppo = Teacher.load(zips["sac"][0]), Teacher.load(zips["ppo"][0])
+    switching = SwitchingTeacher(feature_index=2, threshold=0.0, below=sac, above=ppo)
+    obs = th.randn(100, 3)
+    actions = th.rand(100, 1) * 1.8 - 0.9
+    expected = th.where(obs[:, 2] < 0, sac.log_prob(obs, actions), ppo.log_prob(obs, actions))
+    assert th.equal(switching.log_prob(obs, actions), expected)
+    assert (obs[:, 2] < 0).any() and (obs[:, 2] >= 0).any()
+    with pytest.raises(ValueError, match="outside the observation"):
+        SwitchingTeacher(feature_index=7, threshold=0.0, below=sac, above=ppo)
+
+
+def test_negative_epsilon_means_move_away(zips):
+    teacher = Teacher.load(zips["mompo"][0])
+    toward = TeacherObjective("toward", teacher, 0.1)
+    away = TeacherObjective("away", teacher, -0.1)
+    space = gym.make("Pendulum-v1")
+    for objective in (toward, away):
+        objective.bind(space.observation_space, space.action_space)
+    obs, actions = th.randn(4, 3), th.rand(6, 4, 1) * 2 - 1
+    assert th.allclose(away.q_values(obs, actions), -toward.q_values(obs, actions))
+    assert away.kl_bound == 0.1
+    model = MOMPO("MlpPolicy", "Pendulum-v1", teachers={"avoid": zips["mompo"][0]}, teacher_epsilon=-0.05, **SMALL)
+    assert model.objectives[-1].sign == -1.0
+    with pytest.raises(ValueError, match=r"objective 'avoid' is -5.0; allowed: 0 < \|epsilon\|"):
+        MOMPO("MlpPolicy", "Pendulum-v1", teachers={"avoid": zips["mompo"][0]}, teacher_epsilon=-5.0, **SMALL)
+
+
+def test_model_with_teachers_saves_them(zips, tmp_path):
+    import shutil
+
+    copy = tmp_path / "teacher_copy.zip"
+    shutil.copy(zips["mompo"][0], copy)
+    model = MOMPO("MlpPolicy", "Pendulum-v1", teachers={"t": copy}, teacher_epsilon=0.2, seed=0, **SMALL)
+    model.learn(80)
+    model.save(tmp_path / "with_teacher")
+    copy.unlink()  # loading must not need the teacher file
+    loaded = MOMPO.load(tmp_path / "with_teacher", env=gym.make("Pendulum-v1"))
+    obs, actions = th.randn(5, 3), th.rand(4, 5, 1) * 2 - 1
+    assert th.allclose(loaded.objectives[-1].q_values(obs, actions), model.objectives[-1].q_values(obs, actions))
+    loaded.learn(60)
+    assert "train/t/kl_q_rel" in loaded.logger.name_to_value
+
+
+def gaussian_kl(mean_p, std_p, mean_q, std_q):
+    return (th.log(std_q / std_p) + (std_p**2 + (mean_p - mean_q) ** 2) / (2 * std_q**2) - 0.5).sum(-1)
+
+
+def test_composition_moves_the_policy_toward_the_teachers(tmp_path):
+    """Two hand-set MOMPO teachers on point_mass (one pushes +x, one pushes -y): the KL from the
+    learner to each falls during a short run with a tiny task bound."""
+    env_id = "mompo/point_mass-origin-v0"
+    paths = []
+    for name, bias in (("right", [0.8, 0.0]), ("down", [0.0, -0.8])):
+        base = MOMPO("MlpPolicy", env_id, seed=1, **SMALL)
+        with th.no_grad():
+            base.policy.actor.mean_head.bias.copy_(th.tensor(bias))
+            base.policy.actor.stddev_head.bias.fill_(-1.0)
+        base.save(tmp_path / name)
+        paths.append(tmp_path / f"{name}.zip")
+    teachers = [Teacher.load(p) for p in paths]
+    model = MOMPO("MlpPolicy", env_id, teachers={"right": paths[0], "down": paths[1]}, teacher_epsilon=0.5,
+                  epsilon=0.01, seed=0, **{**SMALL, "target_update_period": 5})  # fmt: skip
+    obs = th.as_tensor(np.random.default_rng(0).uniform(-0.3, 0.3, (256, 4)), dtype=th.float32)
+
+    def kls():
+        with th.no_grad():
+            mean, std = model.policy.distribution(obs)
+            return [gaussian_kl(mean, std, *t.distribution(obs)).mean().item() for t in teachers]
+
+    before = kls()
+    model.learn(1500)
+    after = kls()
+    print("KL(pi || teacher) before", before, "after", after)
+    assert after[0] < 0.5 * before[0] and after[1] < 0.5 * before[1]
+
+
+def test_learned_epsilon_signal_prefers_the_teacher_that_agrees_with_the_task():
+    """The bound's gradient: up for a teacher whose preferred actions have high task Q, down otherwise."""
+    gen = th.Generator().manual_seed(0)
+    actions = th.randn(20, 64, generator=gen)
+    task_q = actions.clone()  # the task prefers large actions
+    helpful = -((actions - 2.0) ** 2)  # a teacher centred at +2
+    misleading = -((actions + 2.0) ** 2)  # a teacher centred at -2
+    epsilons = th.full((64, 2), 0.5, requires_grad=True)
+    result = learned_epsilon_estep(th.stack([helpful, misleading]), epsilons)
+    objective = learned_epsilon_objective(result.weights, th.softmax(task_q, 0), task_q, n_objectives=3)
+    (grad,) = th.autograd.grad(objective, epsilons)
+    assert (grad[:, 0] > 0).all() and (grad[:, 1] < 0).all()
+    log_q = th.log_softmax(th.stack([helpful, misleading]) / result.temperatures[:, None], dim=1)
+    kl = (log_q.exp() * (log_q + np.log(20))).sum(1)
+    assert th.allclose(kl, th.full_like(kl, 0.5), atol=1e-3)  # every state meets its own bound
+
+
+def test_learned_epsilon_model_runs_and_logs(zips):
+    model = MOMPO("MlpPolicy", "Pendulum-v1", teachers={"a": zips["mompo"][0], "b": zips["sac"][0]},
+                  teacher_epsilon="learned", teacher_epsilon_max=0.5, seed=0, **SMALL)  # fmt: skip
+    before = model.teacher_epsilons(np.zeros((3, 3), dtype=np.float32))
+    np.testing.assert_allclose(before, 0.25, atol=1e-6)
+    model.learn(150)
+    after = model.teacher_epsilons(np.zeros((3, 3), dtype=np.float32))
+    assert after.shape == (3, 2) and (after >= 0).all() and (after <= 0.5).all()
+    assert not np.allclose(after, before)
+    assert "train/a/epsilon" in model.logger.name_to_value
+    action, _ = model.predict(np.zeros(3, dtype=np.float32))
+    assert action.shape == (1,)  # the bounds never reach the env
+    with pytest.raises(ValueError, match="teacher_epsilon_max"):
+        MOMPO("MlpPolicy", "Pendulum-v1", teachers=[zips["mompo"][0]], teacher_epsilon="learned", teacher_epsilon_max=5.0,
+              **SMALL)  # fmt: skip
