@@ -380,7 +380,10 @@ class MOMPO(OffPolicyAlgorithm):
             batch, action_dim = mean_old.shape
             sampled = mean_old + stddev_old * th.randn((n, batch, action_dim), device=mean_old.device)  # [N, B, D]
             features = policy.extract_features(data.next_observations, policy.critic_features_extractor_target)  # [B, F]
-            logits = self._target_critic()(features.expand(n, *features.shape), sampled)  # [N, B, H, A]
+            if self.bf16_target:
+                logits = self._target_critic()(features, sampled)  # [N, B, H, A]
+            else:
+                logits = self.critic_target(features.expand(n, *features.shape), sampled)  # [N, B, H, A]
             probs = th.softmax(logits.float(), dim=-1)  # [N, B, H, A]
             q_reward = probs @ atoms  # [N, B, H]
             bootstrap = probs.mean(dim=0)  # [B, H, A]: the mixture over the N samples

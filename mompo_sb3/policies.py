@@ -88,7 +88,7 @@ class DistributionalCritic(nn.Module):
 
     def __init__(self, features_dim: int, action_dim: int, net_arch, n_heads: int, n_atoms: int) -> None:
         super().__init__()
-        self.n_heads, self.n_atoms = n_heads, n_atoms
+        self.n_heads, self.n_atoms, self.features_dim = n_heads, n_atoms, features_dim
         self.torso = layer_norm_mlp(features_dim + action_dim, net_arch)
         self.logits = nn.Linear(net_arch[-1], n_heads * n_atoms)
         nn.init.uniform_(self.logits.weight, -1e-3, 1e-3)
@@ -100,27 +100,34 @@ class DistributionalCritic(nn.Module):
 
 
 def _mixed_precision_forward(
-    inputs: th.Tensor,  # [M, F + D] fp32
-    weights: list[tuple[th.Tensor, th.Tensor]],  # (W, b) in low precision, torso then logits
+    features: th.Tensor,  # [B, F] fp32, one row per state
+    actions: th.Tensor,  # [N, B, D] fp32, N sampled actions per state
+    weights: list[tuple[th.Tensor, th.Tensor]],  # (W^T low precision, b fp32): features part, action part, then layers
     norm_weight: th.Tensor,
     norm_bias: th.Tensor,
     norm_eps: float,
-) -> th.Tensor:  # [M, H * A] fp32
-    """The critic's forward with low-precision matrix products and fp32 activations.
+) -> th.Tensor:  # [N * B, H * A] fp32
+    """The critic's forward over N actions per state, low-precision matrix products, fp32 activations.
 
-    On CPUs, bf16 matrix products are fast (AMX) but bf16 tanh/ELU are not; computing the
-    activations in fp32 between bf16 products, fused by torch.compile, keeps both fast.
+    The first layer is split: its features part is computed once per state and broadcast over
+    the N actions. On CPUs, bf16 matrix products are fast (AMX) but bf16 tanh/ELU are not;
+    computing the activations in fp32 between bf16 products, fused by torch.compile, keeps both fast.
     """
-    dtype = weights[0][0].dtype
-    hidden = F.linear(inputs.to(dtype), *weights[0]).float()
+    (w_features, bias), (w_actions, _) = weights[0], weights[1]
+    dtype = w_features.dtype
+    n_samples, batch = actions.shape[0], actions.shape[1]
+    per_state = (features.to(dtype) @ w_features).float() + bias  # [B, H1]
+    per_action = (actions.clamp(-1.0, 1.0).reshape(n_samples * batch, -1).to(dtype) @ w_actions).float()
+    hidden = (per_action.view(n_samples, batch, -1) + per_state).view(n_samples * batch, -1)  # [N*B, H1]
     hidden = th.tanh(F.layer_norm(hidden, (hidden.shape[-1],), norm_weight, norm_bias, norm_eps))
-    for weight, bias in weights[1:-1]:
-        hidden = F.elu(F.linear(hidden.to(dtype), weight, bias).float())
-    return F.linear(hidden.to(dtype), *weights[-1]).float()
+    for weight, layer_bias in weights[2:-1]:
+        hidden = F.elu((hidden.to(dtype) @ weight).float() + layer_bias)
+    weight, layer_bias = weights[-1]
+    return (hidden.to(dtype) @ weight).float() + layer_bias
 
 
 class LowPrecisionCritic:
-    """A bf16 snapshot of a (target) critic for fast no-grad evaluation over many pairs.
+    """A bf16 snapshot of a (target) critic for fast no-grad evaluation of N actions per state.
 
     Refreshed with :meth:`refresh` whenever the source critic changes (hard target updates
     change it once per ``target_update_period`` updates, so the cast is amortised).
@@ -140,22 +147,30 @@ class LowPrecisionCritic:
 
     def refresh(self) -> None:
         linears = [m for m in self.critic.torso if isinstance(m, nn.Linear)] + [self.critic.logits]
-        self.weights = [(m.weight.detach().to(self.dtype), m.bias.detach().to(self.dtype)) for m in linears]
+        first = linears[0].weight.detach()  # [H1, F + D]
+        action_dim = first.shape[1] - self.critic.features_dim
+        transposed = first.t().contiguous()
+        self.weights = [
+            (transposed[:-action_dim].to(self.dtype).contiguous(), linears[0].bias.detach().float().clone()),
+            (transposed[-action_dim:].to(self.dtype).contiguous(), linears[0].bias.detach().float().clone()),
+        ]
+        self.weights += [(m.weight.detach().t().contiguous().to(self.dtype), m.bias.detach().float().clone())
+                         for m in linears[1:]]  # fmt: skip
         self.norm = self.critic.torso[1]
 
-    def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:  # -> [..., H, A]
-        inputs = th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1)
-        lead = inputs.shape[:-1]
+    def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """features [B, F], actions [N, B, D] -> logits [N, B, H, A]."""
+        n_samples, batch = actions.shape[0], actions.shape[1]
+        args = (features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
         try:
-            out = self._forward(inputs.reshape(-1, inputs.shape[-1]), self.weights, self.norm.weight, self.norm.bias,
-                                self.norm.eps)  # fmt: skip
+            out = self._forward(*args)
         except Exception as err:  # pragma: no cover - compilation problems show up at the first call
             if self._forward is _mixed_precision_forward:
                 raise
             warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); using eager mixed precision")
             self._forward = _mixed_precision_forward
-            return self(features, actions)
-        return out.view(*lead, self.critic.n_heads, self.critic.n_atoms)
+            out = self._forward(*args)
+        return out.view(n_samples, batch, self.critic.n_heads, self.critic.n_atoms)
 
 
 class Duals(nn.Module):

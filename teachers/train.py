@@ -100,13 +100,18 @@ def main(argv: list[str] | None = None) -> dict:
     run_dir = args.runs / f"{args.task}-s{args.seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
+    command = "python -m mompo_teachers.train " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    command_file = run_dir / "command.txt"
+    if not args.export_only:
+        with open(command_file, "a") as f:
+            f.write(command + "\n")
     env = Monitor(gym.make(env_id))
     checkpoints = sorted((run_dir / "checkpoints").glob("teacher_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     if (args.resume or args.export_only) and checkpoints:
         latest = checkpoints[-1]
         model = MOMPO.load(latest, env=env)
         buffer = latest.with_name(latest.stem.replace("teacher_", "teacher_replay_buffer_") + ".pkl")
-        if buffer.exists():
+        if buffer.exists() and not args.export_only:
             model.load_replay_buffer(buffer)
         print(f"resumed from {latest} at {model.num_timesteps} steps")
     else:
@@ -115,7 +120,9 @@ def main(argv: list[str] | None = None) -> dict:
             hyper["policy_kwargs"] = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
         model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile_target=args.bf16,
                       train_freq=args.train_freq, **hyper)  # fmt: skip
-    model.set_logger(configure(str(run_dir), ["csv", "stdout"] if sys.stdout.isatty() else ["csv"]))
+    if not args.export_only:  # (an export must not overwrite the run's progress.csv, nor a resumed run)
+        log_dir = run_dir / f"resumed_at_{model.num_timesteps}" if args.resume and checkpoints else run_dir
+        model.set_logger(configure(str(log_dir), ["csv", "stdout"] if sys.stdout.isatty() else ["csv"]))
     eval_env = Monitor(gym.make(env_id))
     callbacks = [
         EvalCallback(
@@ -151,7 +158,8 @@ def main(argv: list[str] | None = None) -> dict:
     record = {
         "task": args.task,
         "env_id": env_id,
-        "command": "python -m mompo_teachers.train " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:])),
+        "command": command_file.read_text().strip().splitlines()[-1] if command_file.exists() else command,
+        "export_command": command if args.export_only else None,
         "seed": args.seed,
         "steps": int(model.num_timesteps),
         "chosen": chosen,

@@ -1,0 +1,66 @@
+"""The examples run with tiny budgets, so they never rot; and the shipped teachers are usable."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mompo_teachers
+from mompo_sb3 import MOMPO
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_example(*args: str, timeout: int = 600) -> str:
+    result = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
+    return result.stdout
+
+
+def test_showcase(tmp_path):
+    out = run_example("examples/showcase.py", "--out", str(tmp_path), "--frames", "2", "--gif-steps", "0",
+                      "--width", "64", "--height", "48")  # fmt: skip
+    assert len(list(tmp_path.glob("*.png"))) == 6 and "humanoid-stand-v0" in out
+
+
+def test_compose_point_mass_tiny(tmp_path):
+    out = run_example("examples/compose_point_mass.py", "--steps", "1100", "--seeds", "1", "--starts", "2",
+                      "--out", str(tmp_path))  # fmt: skip
+    assert (tmp_path / "trajectories.png").exists() and (tmp_path / "results.csv").exists()
+    assert "composed policy: final distance to the origin" in out
+
+
+def test_learned_epsilon_tiny(tmp_path):
+    run_example("examples/learned_epsilon_point_mass.py", "--steps", "1100", "--seeds", "1", "--record-every", "500",
+                "--out", str(tmp_path))  # fmt: skip
+    assert (tmp_path / "summary.md").exists() and (tmp_path / "epsilons.csv").read_text().count("\n") >= 3
+
+
+@pytest.mark.parametrize("name", ["point_mass-line-x", "point_mass-line-y"])
+def test_shipped_line_teachers_reach_their_line(name):
+    assert name in mompo_teachers.available()
+    info = mompo_teachers.info(name)
+    assert info["evaluation"]["fraction_within_target"] >= 0.9
+    model = MOMPO.load(mompo_teachers.path(name))
+    env = gym.make(f"mompo/{name}-v0")
+    axis = 0 if name.endswith("x") else 1
+    for seed in range(3):
+        obs, _ = env.reset(seed=100 + seed)
+        for _ in range(1000):
+            obs, _, terminated, truncated, _ = env.step(model.predict(obs, deterministic=True)[0])
+            if terminated or truncated:
+                break
+        assert abs(obs[axis]) <= 0.015
+    teacher = mompo_teachers.load(name)
+    assert teacher.kind == "mompo" and teacher.observation_space.shape == (4,)
+
+
+def test_unknown_teacher_name_lists_the_available_ones():
+    with pytest.raises(KeyError, match="available"):
+        mompo_teachers.path("no-such-teacher")
+    assert np.all([isinstance(n, str) for n in mompo_teachers.available()])
