@@ -119,7 +119,8 @@ def _mixed_precision_forward(
     per_state = (features.to(dtype) @ w_features).float() + bias  # [B, H1]
     per_action = (actions.clamp(-1.0, 1.0).reshape(n_samples * batch, -1).to(dtype) @ w_actions).float()
     hidden = (per_action.view(n_samples, batch, -1) + per_state).view(n_samples * batch, -1)  # [N*B, H1]
-    hidden = th.tanh(F.layer_norm(hidden, (hidden.shape[-1],), norm_weight, norm_bias, norm_eps))
+    normalised = F.layer_norm(hidden, (hidden.shape[-1],), norm_weight, norm_bias, norm_eps)
+    hidden = 2.0 * th.sigmoid(2.0 * normalised) - 1.0  # = tanh; inductor's CPU tanh is several times slower
     for weight, layer_bias in weights[2:-1]:
         hidden = F.elu((hidden.to(dtype) @ weight).float() + layer_bias)
     weight, layer_bias = weights[-1]

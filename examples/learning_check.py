@@ -1,0 +1,128 @@
+"""Longer (non-CI) learning checks of MOMPO, with learning curves.
+
+    python examples/learning_check.py point_mass-origin --steps 60000
+    python examples/learning_check.py mo-hopper-2obj --steps 60000      # needs mo-gymnasium
+
+``point_mass-origin``: the suite's mompo/point_mass-origin-v0, the task reward alone.
+``mo-hopper-2obj``: mo-gymnasium's mo-hopper-2obj-v5 through its LinearReward wrapper, so
+that ``info["vector_reward"]`` carries (forward, jump); MOMPO gets one critic head and one KL
+bound per objective and no scalar task objective.
+
+Writes ``--out``/TASK/curve.csv (deterministic evaluations: return and, for the
+multi-objective task, each objective's return), curve.png and summary.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import gymnasium as gym
+import mompo_envs  # noqa: F401
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+
+from mompo_sb3 import MOMPO
+
+SMALL_NETS = dict(net_arch=dict(pi=[256, 256], qf=[256, 256]))
+
+
+def make_env(task: str) -> gym.Env:
+    if task == "point_mass-origin":
+        return gym.make("mompo/point_mass-origin-v0")
+    import mo_gymnasium as mo_gym
+
+    return mo_gym.wrappers.LinearReward(mo_gym.make("mo-hopper-2obj-v5"), weight=np.array([1.0, 1.0]))
+
+
+def evaluate(model: MOMPO, task: str, episodes: int, seed: int) -> dict:
+    env = make_env(task)
+    totals, vectors = [], []
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=seed + 1000 + episode)
+        done, total, vector = False, 0.0, None
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
+            total += float(reward)
+            if "vector_reward" in info:
+                vector = info["vector_reward"] if vector is None else vector + info["vector_reward"]
+            done = terminated or truncated
+        totals.append(total)
+        if vector is not None:
+            vectors.append(vector)
+    result = {"return_mean": float(np.mean(totals)), "return_std": float(np.std(totals))}
+    for i, values in enumerate(np.asarray(vectors).T if vectors else []):
+        result[f"objective_{i}_mean"] = float(values.mean())
+    return result
+
+
+class CurveRecorder(BaseCallback):
+    def __init__(self, task: str, every: int, episodes: int, seed: int, rows: list, path: Path) -> None:
+        super().__init__()
+        self.task, self.every, self.episodes, self.seed, self.rows, self.path = task, every, episodes, seed, rows, path
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every == 0:
+            self.rows.append({"step": self.num_timesteps, **evaluate(self.model, self.task, self.episodes, self.seed)})
+            with open(self.path, "w", newline="") as f:  # rewritten each time: a checkpoint of the curve
+                writer = csv.DictWriter(f, fieldnames=list(self.rows[-1]))
+                writer.writeheader()
+                writer.writerows(self.rows)
+            print(self.rows[-1], flush=True)
+        return True
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("task", choices=["point_mass-origin", "mo-hopper-2obj"])
+    parser.add_argument("--steps", type=int, default=60_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--eval-every", type=int, default=5000)
+    parser.add_argument("--eval-episodes", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    args = parser.parse_args()
+    th.set_num_threads(args.threads)
+    out = args.out / args.task
+    out.mkdir(parents=True, exist_ok=True)
+    if args.task == "point_mass-origin":
+        kwargs = dict(v_min=0.0, v_max=100.0)
+    else:
+        kwargs = dict(epsilon=None, vector_reward_epsilons=[0.1, 0.1], vector_reward_names=["forward", "jump"],
+                      v_min=-50.0, v_max=400.0)  # fmt: skip
+    model = MOMPO("MlpPolicy", make_env(args.task), seed=args.seed, train_freq=1, learning_starts=5000,
+                  policy_kwargs=SMALL_NETS, learning_rate=3e-4, **kwargs)  # fmt: skip
+    rows: list = []
+    model.learn(args.steps, callback=CurveRecorder(args.task, args.eval_every, args.eval_episodes, args.seed, rows,
+                                                   out / "curve.csv"))  # fmt: skip
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    steps = [r["step"] for r in rows]
+    ax.plot(steps, [r["return_mean"] for r in rows], label="return (scalarised)" if "objective_0_mean" in rows[0] else "return")
+    for key, label in (("objective_0_mean", "forward objective"), ("objective_1_mean", "jump objective")):
+        if key in rows[0]:
+            ax.plot(steps, [r[key] for r in rows], label=label)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(f"mean return ({args.eval_episodes} deterministic episodes)")
+    ax.set_title(f"MOMPO on {args.task} (seed {args.seed})")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "curve.png", dpi=120)
+    last = rows[-1]
+    summary = [f"# MOMPO learning check: {args.task}", "",
+               f"Command: `python examples/learning_check.py {args.task} --steps {args.steps} --seed {args.seed}`", "",
+               f"Final evaluation at {last['step']} steps: return {last['return_mean']:.1f} +- {last['return_std']:.1f}"
+               + "".join(f", {k} {v:.1f}" for k, v in last.items() if k.startswith("objective_")), "",
+               "![curve](curve.png)"]  # fmt: skip
+    (out / "summary.md").write_text("\n".join(summary) + "\n")
+    print("\n".join(summary))
+
+
+if __name__ == "__main__":
+    main()
