@@ -15,9 +15,10 @@ import statistics
 import time
 
 import gymnasium as gym
-import mompo_envs  # noqa: F401  (registers the ids)
 import numpy as np
 from dm_control import suite
+
+import mompo_envs  # noqa: F401  (registers the ids)
 
 TASKS = {
     "humanoid": ("mompo/humanoid-stand-v0", "humanoid", "stand", 1.25),

@@ -23,6 +23,7 @@ if "MUJOCO_GL" not in _os.environ and not (_os.environ.get("DISPLAY") or _os.env
     _os.environ["MUJOCO_GL"] = "egl"
 
 from gymnasium.envs.registration import register, registry  # noqa: E402
+
 from mompo_envs.base import DmControlEnv  # noqa: E402
 from mompo_envs.humanoid import HumanoidStandEnv, HumanoidWalkEnv, HumanoidWalkUprightTerminatingEnv  # noqa: E402
 from mompo_envs.point_mass import PointMassLineXEnv, PointMassLineYEnv, PointMassOriginEnv  # noqa: E402

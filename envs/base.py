@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
+
 from mompo_envs.rewards import check_margin
 
 _OBS_DTYPES = (np.float32, np.float64)

@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from dm_control.suite import humanoid as dmc_humanoid
+
 from mompo_envs.base import DmControlEnv
 from mompo_envs.rewards import (
     check_margin,

@@ -6,6 +6,7 @@ import math
 from typing import ClassVar
 
 from dm_control.suite import point_mass as dmc_point_mass
+
 from mompo_envs.base import DmControlEnv
 from mompo_envs.rewards import gaussian_interval, small_control
 

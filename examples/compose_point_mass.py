@@ -19,11 +19,11 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
-import mompo_envs  # noqa: F401  (registers the tasks)
-import mompo_teachers
 import numpy as np
 import torch as th
 
+import mompo_envs  # noqa: F401  (registers the tasks)
+import mompo_teachers
 from mompo_sb3 import MOMPO
 
 

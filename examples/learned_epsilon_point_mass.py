@@ -19,13 +19,13 @@ import dataclasses
 from pathlib import Path
 
 import gymnasium as gym
-import mompo_envs  # noqa: F401
-import mompo_teachers
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 
+import mompo_envs  # noqa: F401
+import mompo_teachers
 from mompo_sb3 import MOMPO
 
 SMALL_NETS = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
@@ -70,7 +70,9 @@ class EpsilonRecorder(BaseCallback):
     def _on_step(self) -> bool:
         if self.num_timesteps % self.every == 0:
             eps = self.model.teacher_epsilons(self.probe).mean(axis=0)
-            self.rows.append({"seed": self.seed, "step": self.num_timesteps, "helpful": float(eps[0]), "misleading": float(eps[1])})
+            self.rows.append(
+                {"seed": self.seed, "step": self.num_timesteps, "helpful": float(eps[0]), "misleading": float(eps[1])}
+            )
         return True
 
 
@@ -91,7 +93,9 @@ def main() -> None:
         model.learn(args.steps, callback=EpsilonRecorder(probe, args.record_every, seed, rows), progress_bar=True)
         ret, ret_std = evaluate_policy(model, gym.make(env_id), n_eval_episodes=5)
         eps = model.teacher_epsilons(probe).mean(axis=0)
-        finals.append({"seed": seed, "helpful": float(eps[0]), "misleading": float(eps[1]), "return": ret, "return_std": ret_std})
+        finals.append(
+            {"seed": seed, "helpful": float(eps[0]), "misleading": float(eps[1]), "return": ret, "return_std": ret_std}
+        )
         print(f"seed {seed}: epsilon helpful {eps[0]:.3f}, misleading {eps[1]:.3f}; return {ret:.1f} +- {ret_std:.1f}")
     with open(args.out / "epsilons.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=["seed", "step", "helpful", "misleading"])
@@ -127,7 +131,10 @@ def main() -> None:
         "",
         "| seed | epsilon helpful | epsilon misleading | return (5 episodes) |",
         "|---|---|---|---|",
-        *[f"| {f['seed']} | {f['helpful']:.3f} | {f['misleading']:.3f} | {f['return']:.1f} +- {f['return_std']:.1f} |" for f in finals],
+        *[
+            f"| {f['seed']} | {f['helpful']:.3f} | {f['misleading']:.3f} | {f['return']:.1f} +- {f['return_std']:.1f} |"
+            for f in finals
+        ],
         "",
         f"Mean over seeds: helpful {helpful.mean():.3f}, misleading {misleading_eps.mean():.3f} "
         f"(ratio {misleading_eps.mean() / max(helpful.mean(), 1e-9):.2f}); bounds lie in [0, {args.epsilon_max}], "

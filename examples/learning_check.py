@@ -19,11 +19,11 @@ import csv
 from pathlib import Path
 
 import gymnasium as gym
-import mompo_envs  # noqa: F401
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO
 
 SMALL_NETS = dict(net_arch=dict(pi=[256, 256], qf=[256, 256]))
@@ -104,7 +104,9 @@ def main() -> None:
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
     steps = [r["step"] for r in rows]
-    ax.plot(steps, [r["return_mean"] for r in rows], label="return (scalarised)" if "objective_0_mean" in rows[0] else "return")
+    ax.plot(
+        steps, [r["return_mean"] for r in rows], label="return (scalarised)" if "objective_0_mean" in rows[0] else "return"
+    )
     for key, label in (("objective_0_mean", "forward objective"), ("objective_1_mean", "jump objective")):
         if key in rows[0]:
             ax.plot(steps, [r[key] for r in rows], label=label)

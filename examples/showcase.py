@@ -13,8 +13,9 @@ import dataclasses
 from pathlib import Path
 
 import gymnasium as gym
-import mompo_envs
 import numpy as np
+
+import mompo_envs
 
 
 @dataclasses.dataclass

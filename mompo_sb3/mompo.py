@@ -441,8 +441,12 @@ class MOMPO(OffPolicyAlgorithm):
         for optimizer in optimizers:
             optimizer.zero_grad(set_to_none=True)
         total.backward()
-        actor_norm = th.nn.utils.clip_grad_norm_(self.actor.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True)
-        critic_norm = th.nn.utils.clip_grad_norm_(self.critic.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True)
+        actor_norm = th.nn.utils.clip_grad_norm_(
+            self.actor.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
+        )
+        critic_norm = th.nn.utils.clip_grad_norm_(
+            self.critic.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
+        )
         checks = th.cat([losses.detach(), actor_norm.reshape(1), critic_norm.reshape(1)])
         if not bool(th.isfinite(checks).all()):
             self._raise_non_finite(checks)

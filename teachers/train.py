@@ -19,13 +19,13 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
-import mompo_envs  # noqa: F401
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 
+import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO
 
 
@@ -100,7 +100,9 @@ def main(argv: list[str] | None = None) -> dict:
     run_dir = args.runs / f"{args.task}-s{args.seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    command = "python -m mompo_teachers.train " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    command = "python -m mompo_teachers.train " + " ".join(
+        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
+    )
     command_file = run_dir / "command.txt"
     if not args.export_only:
         with open(command_file, "a") as f:

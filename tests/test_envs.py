@@ -5,15 +5,16 @@ from __future__ import annotations
 import pickle
 
 import gymnasium as gym
-import mompo_envs
 import numpy as np
 import pytest
 from dm_control import suite
 from gymnasium.utils.env_checker import check_env as gym_check_env
-from mompo_envs import DM_CONTROL_TWIN, ENV_IDS
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import SubprocVecEnv
+
+import mompo_envs
+from mompo_envs import DM_CONTROL_TWIN, ENV_IDS
 
 ALL_IDS = list(ENV_IDS)
 TWINNED = [env_id for env_id, twin in DM_CONTROL_TWIN.items() if twin is not None]

@@ -10,12 +10,12 @@ import sys
 import zipfile
 
 import gymnasium as gym
-import mompo_envs  # noqa: F401
 import numpy as np
 import pytest
 import torch as th
 from stable_baselines3 import PPO, SAC, TD3
 
+import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, SwitchingTeacher, Teacher, TeacherLoadError
 from mompo_sb3.losses import learned_epsilon_estep, learned_epsilon_objective
 from mompo_sb3.teachers import TeacherObjective
