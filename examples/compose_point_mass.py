@@ -31,7 +31,7 @@ from mompo_sb3 import MOMPO
 class Args:
     steps: int = 12_000  # env steps of training per seed
     seeds: int = 3  # independent composed policies
-    task_epsilon: float = 1e-4  # KL bound of the (0, 0) task reward: tiny, the teachers lead
+    task_epsilon: float = 0.01  # KL bound of the (0, 0) task reward: 10x below the teachers', they lead
     teacher_epsilon: float = 0.1  # KL bound of each teacher
     starts: int = 6  # start positions drawn for the trajectory plots
     out: Path = Path("outputs/compose_point_mass")

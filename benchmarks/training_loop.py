@@ -1,0 +1,63 @@
+"""Full training-loop speed of MOMPO on mompo/humanoid-stand-v0 at the paper's settings.
+
+Paper settings: batch 256, N = 20, policy (256, 256, 256), critic (512, 512, 256), 51 atoms,
+one gradient step per 8 environment transitions (samples per insert 32). Reports env
+steps/s of ``model.learn`` after the replay warm-up (``learning_starts``), for the fp32
+target pass and the bf16 (compiled) one, with ``--n-envs`` environments in a DummyVecEnv
+(``train_freq`` = 8 / n_envs vector steps, so still 8 transitions per update).
+
+    python benchmarks/training_loop.py --steps 6000 --n-envs 1 4
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+
+import mompo_envs  # noqa: F401
+from mompo_sb3 import MOMPO
+
+
+class Timer(BaseCallback):
+    """Wall-clock time between the end of the warm-up and the end of training."""
+
+    def __init__(self, warmup: int) -> None:
+        super().__init__()
+        self.warmup, self.start, self.start_steps = warmup, None, 0
+
+    def _on_step(self) -> bool:
+        if self.start is None and self.num_timesteps >= self.warmup:
+            self.start, self.start_steps = time.perf_counter(), self.num_timesteps
+        return True
+
+
+def measure(n_envs: int, steps: int, bf16: bool, warmup: int) -> float:
+    env = make_vec_env("mompo/humanoid-stand-v0", n_envs=n_envs, seed=0)
+    model = MOMPO("MlpPolicy", env, seed=0, learning_starts=1000, train_freq=max(8 // n_envs, 1), n_steps=5,
+                  bf16_target=bf16, compile_target=bf16, v_min=0.0, v_max=100.0)  # fmt: skip
+    timer = Timer(warmup)
+    model.learn(warmup + steps, callback=timer)
+    return (model.num_timesteps - timer.start_steps) / (time.perf_counter() - timer.start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=6000, help="timed env steps after the warm-up")
+    parser.add_argument("--warmup", type=int, default=2000, help="untimed steps (replay warm-up, compilation)")
+    parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 4])
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    th.set_num_threads(args.threads)
+    print(f"{'n_envs':>6} {'target pass':>12} {'env steps/s':>12}")
+    for n_envs in args.n_envs:
+        for bf16 in (False, True):
+            rate = measure(n_envs, args.steps, bf16, args.warmup)
+            print(f"{n_envs:>6} {'bf16+compile' if bf16 else 'fp32':>12} {rate:>12.0f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
