@@ -83,6 +83,7 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument("--plot-only", action="store_true", help="redraw curve.png/summary.md from an existing curve.csv")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     out = args.out / args.task
@@ -95,8 +96,12 @@ def main() -> None:
     model = MOMPO("MlpPolicy", make_env(args.task), seed=args.seed, train_freq=1, learning_starts=5000,
                   policy_kwargs=SMALL_NETS, learning_rate=3e-4, **kwargs)  # fmt: skip
     rows: list = []
-    model.learn(args.steps, callback=CurveRecorder(args.task, args.eval_every, args.eval_episodes, args.seed, rows,
-                                                   out / "curve.csv"))  # fmt: skip
+    if args.plot_only:
+        with open(out / "curve.csv") as f:
+            rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    else:
+        model.learn(args.steps, callback=CurveRecorder(args.task, args.eval_every, args.eval_episodes, args.seed, rows,
+                                                       out / "curve.csv"))  # fmt: skip
     import matplotlib
 
     matplotlib.use("Agg")
@@ -118,8 +123,9 @@ def main() -> None:
     fig.savefig(out / "curve.png", dpi=120)
     last = rows[-1]
     summary = [f"# MOMPO learning check: {args.task}", "",
-               f"Command: `python examples/learning_check.py {args.task} --steps {args.steps} --seed {args.seed}`", "",
-               f"Final evaluation at {last['step']} steps: return {last['return_mean']:.1f} +- {last['return_std']:.1f}"
+               f"Command: `python examples/learning_check.py {args.task} --steps {args.steps} --seed {args.seed}`"
+               + (f" (stopped at {int(rows[-1]['step'])} steps; plotted with --plot-only)" if args.plot_only else ""), "",
+               f"Final evaluation at {int(last['step'])} steps: return {last['return_mean']:.1f} +- {last['return_std']:.1f}"
                + "".join(f", {k} {v:.1f}" for k, v in last.items() if k.startswith("objective_")), "",
                "![curve](curve.png)"]  # fmt: skip
     (out / "summary.md").write_text("\n".join(summary) + "\n")

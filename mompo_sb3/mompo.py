@@ -101,8 +101,9 @@ class MOMPO(OffPolicyAlgorithm):
     :param flush_denormal: run updates with ``torch.set_flush_denormal(True)`` (denormal
         floats, common in ELU tails and Adam's moments, are very slow on x86 CPUs); set back
         to False when ``train`` returns. No effect where unsupported.
-    :param compile_target: ``torch.compile`` that bf16 evaluation (fuses the activations;
-        a few seconds of compilation at the first update). Only with ``bf16_target``.
+    :param compile_target: ``torch.compile`` the bf16 evaluation (fuses the activations between
+        the bf16 products; some seconds of compilation at the first update; falls back to eager
+        with a warning if compilation fails). Applies to the ``bf16_target`` path only.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -147,7 +148,7 @@ class MOMPO(OffPolicyAlgorithm):
         target_update_period: int = 100,
         max_grad_norm: float = 40.0,
         bf16_target: bool = False,
-        compile_target: bool = False,
+        compile_target: bool = True,
         flush_denormal: bool = True,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -249,8 +250,6 @@ class MOMPO(OffPolicyAlgorithm):
         if any(o.learned for o in self.objectives) and not (0.0 < self.teacher_epsilon_max < math.log(self.n_action_samples)):
             raise ValueError(f"teacher_epsilon_max must lie in (0, log N) = (0, {math.log(self.n_action_samples):.3f}), "
                              f"got {self.teacher_epsilon_max!r}")  # fmt: skip
-        if self.compile_target and not self.bf16_target:
-            raise ValueError("compile_target=True needs bf16_target=True (it compiles the bf16 target evaluation)")
         if not (0.0 < self.tau <= 1.0):
             raise ValueError(f"tau must lie in (0, 1] (1 = hard copies), got {self.tau!r}")
         if isinstance(self.observation_space, spaces.Dict) and self.n_steps > 1:

@@ -60,6 +60,28 @@ def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int) -> dict:
     return result
 
 
+def slim_teacher_zip(path: Path) -> None:
+    """Rewrite a saved MOMPO zip with only the JSON data and the actor's weights.
+
+    ``mompo_sb3.Teacher.load`` reads it as a teacher; it is no longer a resumable model (use the
+    run's checkpoints for that). Cuts the paper-sized humanoid models from ~30 MB to <1 MB.
+    """
+    import io
+    import zipfile
+
+    with zipfile.ZipFile(path) as archive:
+        data = archive.read("data")
+        state = th.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
+        version = archive.read("_stable_baselines3_version") if "_stable_baselines3_version" in archive.namelist() else b""
+    actor = {k: v for k, v in state.items() if k.startswith(("actor.", "actor_features_extractor."))}
+    buffer = io.BytesIO()
+    th.save(actor, buffer)
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("data", data)
+        archive.writestr("policy.pth", buffer.getvalue())
+        archive.writestr("_stable_baselines3_version", version)
+
+
 def default_hyperparameters(task: str) -> dict:
     """The paper's settings; the critic support follows the [0, 1] rewards (v_max = 1 / (1 - gamma))."""
     return dict(v_min=0.0, v_max=100.0)
@@ -89,6 +111,11 @@ def main(argv: list[str] | None = None) -> dict:
         "--export-only",
         action="store_true",
         help="no training: evaluate the run's best and latest models and write OUT/TASK.zip/json",
+    )
+    parser.add_argument(
+        "--slim",
+        action="store_true",
+        help="ship only what a Teacher needs (data and the actor's weights): no critic, no optimizers",
     )
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the run folder")
     args = parser.parse_args(argv)
@@ -157,6 +184,8 @@ def main(argv: list[str] | None = None) -> dict:
     results = {name: evaluate(m, env_id, args.eval_episodes, args.seed) for name, m in candidates.items()}
     chosen = max(results, key=lambda name: results[name]["return_mean"])
     candidates[chosen].save(args.out / f"{args.task}.zip")
+    if args.slim:
+        slim_teacher_zip(args.out / f"{args.task}.zip")
     record = {
         "task": args.task,
         "env_id": env_id,

@@ -245,3 +245,18 @@ def test_learned_epsilon_model_runs_and_logs(zips):
     with pytest.raises(ValueError, match="teacher_epsilon_max"):
         MOMPO("MlpPolicy", "Pendulum-v1", teachers=[zips["mompo"][0]], teacher_epsilon="learned", teacher_epsilon_max=5.0,
               **SMALL)  # fmt: skip
+
+
+def test_slim_teacher_zip_loads_as_the_same_teacher(zips, tmp_path):
+    import shutil
+
+    from mompo_teachers.train import slim_teacher_zip
+
+    slim = tmp_path / "slim.zip"
+    shutil.copy(zips["mompo"][0], slim)
+    slim_teacher_zip(slim)
+    assert slim.stat().st_size < zips["mompo"][0].stat().st_size
+    with zipfile.ZipFile(slim) as archive:
+        assert sorted(archive.namelist()) == ["_stable_baselines3_version", "data", "policy.pth"]
+    obs, actions = th.randn(16, 3), th.rand(16, 1) * 2 - 1
+    assert th.equal(Teacher.load(slim).log_prob(obs, actions), Teacher.load(zips["mompo"][0]).log_prob(obs, actions))
