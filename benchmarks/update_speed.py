@@ -87,27 +87,16 @@ def main() -> None:
     env = ShapeEnv()
     net_arch = dict(pi=[256, 256, 256], qf=[512, 512, 256])
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
+    settings = {
+        "fp32": dict(bf16_target=False),
+        "bf16 target": dict(bf16_target=True, compile_target=False),
+        "bf16+compile": dict(bf16_target=True, compile_target=True),
+    }
     variants = {
-        "fp32": MOMPO("MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0),
-        "bf16 target": MOMPO(
-            "MlpPolicy",
-            env,
-            buffer_size=20_000,
-            value_objectives=[FrozenGaussianObjective()],
-            n_steps=1,
-            seed=0,
-            bf16_target=True,
-        ),
-        "bf16+compile": MOMPO(
-            "MlpPolicy",
-            env,
-            buffer_size=20_000,
-            value_objectives=[FrozenGaussianObjective()],
-            n_steps=1,
-            seed=0,
-            bf16_target=True,
-            compile_target=True,
-        ),  # fmt: skip
+        name: MOMPO(
+            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0, **kwargs
+        )  # fmt: skip
+        for name, kwargs in settings.items()
     }
     for model in (sac, *variants.values()):
         fill(model, 5000, rng)
