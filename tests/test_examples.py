@@ -64,3 +64,16 @@ def test_unknown_teacher_name_lists_the_available_ones():
     with pytest.raises(KeyError, match="available"):
         mompo_teachers.path("no-such-teacher")
     assert np.all([isinstance(n, str) for n in mompo_teachers.available()])
+
+
+@pytest.mark.parametrize("name", ["humanoid-stand", "humanoid-walk-upright-terminating"])
+def test_shipped_humanoid_teachers_load_as_teachers(name):
+    import torch as th
+
+    teacher = mompo_teachers.load(name)
+    assert teacher.observation_space.shape == (67,) and teacher.action_space.shape == (21,)
+    env = gym.make(f"mompo/{name}-v0")
+    obs, _ = env.reset(seed=0)
+    log_prob = teacher.log_prob(th.as_tensor(obs[None]), th.zeros(1, 21))
+    assert log_prob.shape == (1,) and th.isfinite(log_prob).all()
+    assert "note" in mompo_teachers.info(name)
