@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import mompo_envs  # noqa: F401  (registers the ids)
 import mompo_teachers
 from mompo_sb3 import MOMPO
 
