@@ -10,8 +10,6 @@ rewards on Python floats. Outputs are identical to dm_control's within float64 r
 
 from __future__ import annotations
 
-import math
-import os
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -23,15 +21,6 @@ from gymnasium.utils import EzPickle
 from mompo_envs.rewards import check_margin
 
 _OBS_DTYPES = (np.float32, np.float64)
-
-
-def _ensure_headless_gl() -> None:
-    """Pick a headless OpenGL backend when none is configured and no display exists.
-
-    dm_control otherwise tries GLFW first, which fails without a display.
-    """
-    if "MUJOCO_GL" not in os.environ and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        os.environ["MUJOCO_GL"] = "egl"
 
 
 class PhysicsErrorInfo(str):
@@ -97,7 +86,6 @@ class DmControlEnv(gym.Env, EzPickle):
         self._viewer = None
         self._closed = False
 
-        _ensure_headless_gl()
         self._build()  # sets self.physics, self._task
         self._model = self.physics.model.ptr
         self._data = self.physics.data.ptr
@@ -263,21 +251,9 @@ class DmControlEnv(gym.Env, EzPickle):
             physics.free()
 
     # ------------------------------------------------------------------ helpers
-    @property
-    def unwrapped_physics(self):
-        """The dm_control ``Physics`` (for named access and rendering)."""
-        return self.physics
-
     def observation_index(self) -> dict[str, slice]:
         """Where each dm_control observation field lies in the flat observation vector."""
         return dict(self._slices)
 
 
-def finite_or_raise(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
-
-
-__all__ = ["DmControlEnv", "check_margin", "finite_or_raise"]
+__all__ = ["DmControlEnv", "check_margin"]
