@@ -23,10 +23,6 @@ from mompo_envs.rewards import check_margin
 _OBS_DTYPES = (np.float32, np.float64)
 
 
-class PhysicsErrorInfo(str):
-    """The text of a MuJoCo warning that ended an episode (stored in ``info['physics_error']``)."""
-
-
 class DmControlEnv(gym.Env, EzPickle):
     """Shared machinery of the suite's environments; see the subclasses for the user manual.
 
@@ -146,6 +142,10 @@ class DmControlEnv(gym.Env, EzPickle):
     # ------------------------------------------------------------------ Gymnasium API
     def _observation(self):
         self._write_observation()
+        return self._packed_observation()
+
+    def _packed_observation(self):
+        """The float64 buffer as the observation space's type (flat Box or Dict) and dtype."""
         if self.flat_observation:
             return self._obs64.astype(self.obs_dtype)
         return {name: self._obs64[sl].astype(self.obs_dtype) for name, sl in self._slices.items()}
@@ -200,18 +200,14 @@ class DmControlEnv(gym.Env, EzPickle):
 
     def _physics_error(self):
         names = [name for name, count in zip(mujoco.mjtWarning.__members__, self._warnings, strict=False) if count > 0]
-        message = PhysicsErrorInfo(
+        message = (
             f"MuJoCo physics became invalid ({', '.join(names)}); the episode was ended. "
             f"Last control: {np.array2string(self._ctrl, precision=3)}"
         )
         self._needs_reset = True
         self._write_observation()
         np.nan_to_num(self._obs64, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
-        if self.flat_observation:
-            obs = self._obs64.astype(self.obs_dtype)
-        else:
-            obs = {name: self._obs64[sl].astype(self.obs_dtype) for name, sl in self._slices.items()}
-        return obs, 0.0, True, False, {"physics_error": message}
+        return self._packed_observation(), 0.0, True, False, {"physics_error": message}
 
     def render(self):
         if self.render_mode is None:

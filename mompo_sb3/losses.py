@@ -147,11 +147,11 @@ def learned_epsilon_estep(
     q = q_values.detach()
     with th.no_grad():
         eta = th.stack([per_state_temperature(q[i], eps[i].detach(), iterations) for i in range(q.shape[0])])  # [L, B]
-        weights = F.softmax(q / eta[:, None], dim=1)  # [L, N, B]
+        log_weights = F.log_softmax(q / eta[:, None], dim=1)  # [L, N, B]
+        weights = log_weights.exp()
         mean_q = (weights * q).sum(dim=1, keepdim=True)
         variance = (weights * (q - mean_q).pow(2)).sum(dim=1).clamp_min(1e-12)  # [L, B]
         d_eta = -eta.pow(3) / variance
-        log_weights = F.log_softmax(q / eta[:, None], dim=1)
         kl = (weights * (log_weights + math.log(n_samples))).sum(dim=1).mean(dim=1)
     eta_with_grad = eta + (eps - eps.detach()) * d_eta
     weights_with_grad = F.softmax(q / eta_with_grad[:, None], dim=1)

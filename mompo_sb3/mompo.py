@@ -355,10 +355,8 @@ class MOMPO(OffPolicyAlgorithm):
         if getattr(self, "_low_precision_target", None) is not None:
             self._low_precision_target.refresh()
 
-    def _target_critic(self):
-        """The target critic's evaluator over many pairs: fp32 module, or its bf16 snapshot."""
-        if not self.bf16_target:
-            return self.critic_target
+    def _low_precision_critic(self) -> LowPrecisionCritic:
+        """The bf16 snapshot of the target critic, built at the first update (after any load)."""
         if self._low_precision_target is None:
             self._low_precision_target = LowPrecisionCritic(self.critic_target, th.bfloat16, compile=self.compile_target)
         return self._low_precision_target
@@ -380,7 +378,7 @@ class MOMPO(OffPolicyAlgorithm):
             sampled = mean_old + stddev_old * th.randn((n, batch, action_dim), device=mean_old.device)  # [N, B, D]
             features = policy.extract_features(data.next_observations, policy.critic_features_extractor_target)  # [B, F]
             if self.bf16_target:
-                logits = self._target_critic()(features, sampled)  # [N, B, H, A]
+                logits = self._low_precision_critic()(features, sampled)  # [N, B, H, A]
             else:
                 logits = self.critic_target(features.expand(n, *features.shape), sampled)  # [N, B, H, A]
             probs = th.softmax(logits.float(), dim=-1)  # [N, B, H, A]
@@ -408,10 +406,10 @@ class MOMPO(OffPolicyAlgorithm):
                 q_values[self._fixed_index], temperatures[self._fixed_index], self._epsilons[self._fixed_index]
             )
             learned = learned_epsilon_estep(q_values[self._learned_index], self.actor.epsilon_head(hidden.detach()))
-            weights = estep.weights.sum(dim=0) + learned.weights.detach().sum(dim=0)  # [N, B]
+            fixed_weights = estep.weights.sum(dim=0)  # [N, B]
+            weights = fixed_weights + learned.weights.detach().sum(dim=0)  # [N, B]
             # The bounds' learning signal: the task value of the combined improved distribution.
-            epsilon_loss = -learned_epsilon_objective(learned.weights, estep.weights.sum(dim=0), q_values[0],
-                                                      len(self.objectives))  # fmt: skip
+            epsilon_loss = -learned_epsilon_objective(learned.weights, fixed_weights, q_values[0], len(self.objectives))
             all_temperatures = temperatures.detach().clone()
             all_temperatures[self._learned_index] = learned.temperatures.mean(dim=1)
             all_kl = th.zeros_like(self._epsilons)

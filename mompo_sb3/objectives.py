@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import torch as th
 
@@ -49,10 +49,13 @@ class Objective:
 
     learned: bool = dataclasses.field(default=False, init=False, repr=False)  # per-state, policy-chosen bound
 
+    allows_negative_epsilon: ClassVar[bool] = False  # a signed bound (teachers: negative = move away)
+
     def validate(self, n_action_samples: int) -> None:
         if not self.name or not isinstance(self.name, str) or "/" in self.name:
             raise ValueError(f"objective names must be non-empty strings without '/', got {self.name!r}")
-        self.epsilon = check_epsilon(self.name, self.epsilon, n_action_samples)
+        if not self.learned:  # a learned bound is the policy's output, checked by MOMPO (teacher_epsilon_max)
+            self.epsilon = check_epsilon(self.name, self.epsilon, n_action_samples, self.allows_negative_epsilon)
 
 
 @dataclasses.dataclass

@@ -29,7 +29,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from mompo_sb3.losses import gaussian_log_prob
-from mompo_sb3.objectives import ValueObjective, check_epsilon
+from mompo_sb3.objectives import ValueObjective
 
 _ACTIVATIONS = {"ReLU": nn.ReLU, "Tanh": nn.Tanh, "ELU": nn.ELU, "LeakyReLU": nn.LeakyReLU, "GELU": nn.GELU,
                 "SiLU": nn.SiLU}  # fmt: skip
@@ -98,14 +98,7 @@ def _linear_stack(state: dict[str, th.Tensor], prefix: str) -> list[nn.Linear]:
     """Linear layers ``prefix.{i}.weight`` in index order, rebuilt from their weights."""
     pattern = re.escape(prefix) + r"\.(\d+)\.weight"
     indices = sorted({int(m.group(1)) for k, v in state.items() if (m := re.fullmatch(pattern, k)) and v.dim() == 2})
-    layers = []
-    for i in indices:
-        weight, bias = state[f"{prefix}.{i}.weight"], state[f"{prefix}.{i}.bias"]
-        layer = nn.Linear(weight.shape[1], weight.shape[0])
-        layer.weight.data.copy_(weight)
-        layer.bias.data.copy_(bias)
-        layers.append(layer)
-    return layers
+    return [_linear_from(state, f"{prefix}.{i}") for i in indices]
 
 
 def _linear_from(state: dict[str, th.Tensor], name: str) -> nn.Linear:
@@ -348,6 +341,8 @@ class TeacherObjective(ValueObjective):
     per-state output of the policy (see ``MOMPO(teacher_epsilon="learned")``).
     """
 
+    allows_negative_epsilon = True  # a negative bound: "move away from this teacher"
+
     def __init__(self, name: str, teacher: Teacher | SwitchingTeacher, epsilon: float | str = 0.1) -> None:
         learned = isinstance(epsilon, str) and epsilon == "learned"
         if isinstance(epsilon, str) and not learned:
@@ -357,12 +352,6 @@ class TeacherObjective(ValueObjective):
         self.teacher = teacher
         self.action_low: th.Tensor | None = None
         self.action_high: th.Tensor | None = None
-
-    def validate(self, n_action_samples: int) -> None:
-        if not self.name or "/" in self.name:
-            raise ValueError(f"objective names must be non-empty strings without '/', got {self.name!r}")
-        if not self.learned:
-            self.epsilon = check_epsilon(self.name, self.epsilon, n_action_samples, allow_negative=True)
 
     @property
     def sign(self) -> float:
