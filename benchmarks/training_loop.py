@@ -2,8 +2,8 @@
 
 Paper settings: batch 256, N = 20, policy (256, 256, 256), critic (512, 512, 256), 51 atoms,
 one gradient step per 8 environment transitions (samples per insert 32). Reports env
-steps/s of ``model.learn`` after the replay warm-up (``learning_starts``), for the fp32
-target pass and the bf16 (compiled) one, with ``--n-envs`` environments in a DummyVecEnv
+steps/s of ``model.learn`` after the replay warm-up (``learning_starts``), for fp32, the bf16
+(compiled) target pass, and bf16 target pass + bf16 online critic, with ``--n-envs`` environments in a DummyVecEnv
 (``train_freq`` = 8 / n_envs vector steps, so still 8 transitions per update).
 
     python benchmarks/training_loop.py --steps 6000 --n-envs 1 4
@@ -35,10 +35,18 @@ class Timer(BaseCallback):
         return True
 
 
-def measure(n_envs: int, steps: int, bf16: bool, warmup: int) -> float:
+VARIANTS = {
+    "fp32": dict(bf16_target=False),
+    "bf16-target": dict(bf16_target=True, compile_target=True),
+    "bf16-all": dict(bf16_target=True, compile_target=True, bf16_critic=True),
+    "bf16-all-compiled": dict(bf16_target=True, compile_target=True, bf16_critic=True, compile_update=True),
+}
+
+
+def measure(n_envs: int, steps: int, variant: str, warmup: int) -> float:
     env = make_vec_env("mompo/humanoid-stand-v0", n_envs=n_envs, seed=0)
     model = MOMPO("MlpPolicy", env, seed=0, learning_starts=1000, train_freq=max(8 // n_envs, 1), n_steps=5,
-                  bf16_target=bf16, compile_target=bf16, v_min=0.0, v_max=100.0)  # fmt: skip
+                  v_min=0.0, v_max=100.0, **VARIANTS[variant])  # fmt: skip
     timer = Timer(warmup)
     model.learn(warmup + steps, callback=timer)
     return (model.num_timesteps - timer.start_steps) / (time.perf_counter() - timer.start)
@@ -50,13 +58,16 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=2000, help="untimed steps (replay warm-up, compilation)")
     parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 4])
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    parser.add_argument("--target", type=float, default=400.0, help="target env steps/s")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
-    print(f"{'n_envs':>6} {'target pass':>12} {'env steps/s':>12}")
+    print(f"{'n_envs':>6} {'variant':>12} {'env steps/s':>12}")
     for n_envs in args.n_envs:
-        for bf16 in (False, True):
-            rate = measure(n_envs, args.steps, bf16, args.warmup)
-            print(f"{n_envs:>6} {'bf16+compile' if bf16 else 'fp32':>12} {rate:>12.0f}", flush=True)
+        for variant in args.variants:
+            rate = measure(n_envs, args.steps, variant, args.warmup)
+            mark = "ok" if rate >= args.target else f"below target {args.target:.0f}"
+            print(f"{n_envs:>6} {variant:>12} {rate:>12.0f}  {mark}", flush=True)
 
 
 if __name__ == "__main__":

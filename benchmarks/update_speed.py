@@ -7,8 +7,8 @@ with the policy's architecture, as the teacher objectives of the paper). SAC: it
 (two critics, automatic entropy). Both sample from a replay buffer filled with random
 transitions; rounds alternate between the two and the median time per update is reported.
 
-    python benchmarks/update_speed.py                  # fp32 and bf16 target pass
-    python benchmarks/update_speed.py --threads 2 --updates 50 --rounds 3
+    python benchmarks/update_speed.py                  # fp32, bf16 target pass, bf16 target + critic
+    python benchmarks/update_speed.py --rounds 9 --updates 20 --variants bf16-all --verbose
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from stable_baselines3 import SAC
 from mompo_sb3 import MOMPO, ValueObjective
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
+from mompo_sb3.runtime import tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
 
@@ -78,44 +79,66 @@ def time_updates(model, updates: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--updates", type=int, default=40, help="updates per timing round")
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--updates", type=int, default=20, help="updates per timing round")
+    parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--target", type=float, default=0.75, help="target ratio MOMPO / SAC")
+    parser.add_argument("--allocator", choices=["tuned", "default"], default="tuned",
+                        help="tuned: mompo_sb3.runtime.tune_allocator() before anything (SAC benefits too); "
+                        "default: glibc's defaults for both")  # fmt: skip
+    parser.add_argument("--verbose", action="store_true", help="print every round's time")
+    parser.add_argument("--variants", nargs="+", default=None, help="MOMPO variants to time (default: all)")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
+    if args.allocator == "tuned":
+        tune_allocator()
     rng = np.random.default_rng(0)
     env = ShapeEnv()
     net_arch = dict(pi=[256, 256, 256], qf=[512, 512, 256])
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
     settings = {
         "fp32": dict(bf16_target=False),
-        "bf16 target": dict(bf16_target=True, compile_target=False),
-        "bf16+compile": dict(bf16_target=True, compile_target=True),
+        "bf16-target-eager": dict(bf16_target=True, compile_target=False),
+        "bf16-target": dict(bf16_target=True, compile_target=True),
+        "bf16-all": dict(bf16_target=True, compile_target=True, bf16_critic=True),
+        "bf16-all-compiled": dict(bf16_target=True, compile_target=True, bf16_critic=True, compile_update=True),
     }
+    names = args.variants or ["fp32", "bf16-target", "bf16-all"]
+    unknown = set(names) - set(settings)
+    if unknown:
+        parser.error(f"unknown variants {sorted(unknown)}; choose from {sorted(settings)}")
     variants = {
         name: MOMPO(
-            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0, **kwargs
+            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
+            tune_allocator=args.allocator == "tuned", **settings[name]
         )  # fmt: skip
-        for name, kwargs in settings.items()
+        for name in names
     }
     for model in (sac, *variants.values()):
         fill(model, 5000, rng)
-        time_updates(model, 5)  # warm-up
-    times = {"SAC": [], **{name: [] for name in variants}}
+        time_updates(model, 5)  # warm-up (and compilation)
+    # Each MOMPO timing is paired with a SAC timing just before it: the machine's speed drifts
+    # (a VM: +-30% between rounds here), and the ratio within a pair is much steadier than either.
+    sac_times, times, ratios = [], {name: [] for name in variants}, {name: [] for name in variants}
     for _ in range(args.rounds):
-        times["SAC"].append(time_updates(sac, args.updates))
         for name, model in variants.items():
+            sac_times.append(time_updates(sac, args.updates))
             times[name].append(time_updates(model, args.updates))
-    sac_time = statistics.median(times["SAC"])
+            ratios[name].append(times[name][-1] / sac_times[-1])
+    if args.verbose:
+        print(f"{'SAC':<18}", " ".join(f"{1000 * v:5.1f}" for v in sac_times))
+        for name, values in times.items():
+            print(f"{name:<18}", " ".join(f"{1000 * v:5.1f}" for v in values))
     print(
-        f"threads={args.threads} batch=256 N=20 obs={OBS_DIM} act={ACT_DIM} (median of {args.rounds} x {args.updates} updates)"
+        f"allocator={args.allocator} threads={args.threads} batch=256 N=20 obs={OBS_DIM} act={ACT_DIM} "
+        f"({args.rounds} rounds x {args.updates} updates; ms: median; ratio: median of paired ratios [min, max])"
     )
-    print(f"{'update':<22}{'ms/update':>10}{'ratio vs SAC':>14}")
-    print(f"{'SAC':<22}{1000 * sac_time:>10.1f}{1.0:>13.2f}x")
+    print(f"{'update':<24}{'ms/update':>10}{'ratio vs SAC':>14}")
+    print(f"{'SAC':<24}{1000 * statistics.median(sac_times):>10.1f}{1.0:>13.2f}x")
     for name in variants:
-        t = statistics.median(times[name])
-        mark = "ok" if t / sac_time <= args.target else f"above target {args.target}x"
-        print(f"{'MOMPO ' + name:<22}{1000 * t:>10.1f}{t / sac_time:>13.2f}x  {mark}")
+        ratio = statistics.median(ratios[name])
+        mark = "ok" if ratio <= args.target else f"above target {args.target}x"
+        spread = f"[{min(ratios[name]):.2f}, {max(ratios[name]):.2f}]"
+        print(f"{'MOMPO ' + name:<24}{1000 * statistics.median(times[name]):>10.1f}{ratio:>13.2f}x {spread:>13}  {mark}")
 
 
 if __name__ == "__main__":

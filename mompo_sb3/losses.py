@@ -47,14 +47,23 @@ def categorical_l2_project(
     Each shifted atom z' = clip(R + discount * z_i, v_min, v_max) gives its mass to its two
     neighbouring support atoms in proportion to closeness: atom j receives
     ``p_i * max(0, 1 - |z' - z_j| / dz)``. Mass is preserved and the projected mean equals
-    the mean of the clipped shifted distribution.
+    the mean of the clipped shifted distribution. O(A) per distribution (two scatter-adds),
+    never the [..., A, A] matrix of closeness.
     """
+    n_atoms = atoms.shape[-1]
     v_min, v_max = atoms[0], atoms[-1]
     spacing = (atoms[1] - atoms[0]).clamp_min(1e-12)  # guard a degenerate support
     shifted = (rewards.unsqueeze(-1) + discounts.unsqueeze(-1) * atoms).clamp(v_min, v_max)  # [..., A]
-    # [..., A_src, A_dst]: fraction of source atom i's mass that lands on destination atom j.
-    closeness = (1.0 - (shifted.unsqueeze(-1) - atoms).abs() / spacing).clamp_min(0.0)
-    return (next_probs.unsqueeze(-1) * closeness).sum(dim=-2)
+    position = ((shifted - v_min) / spacing).clamp(0.0, n_atoms - 1)  # fractional index in [0, A - 1]
+    # upper = lower + 1 stays on the support; a NaN return keeps a valid index and NaN masses,
+    # so it reaches the loss (and the non-finite check) instead of failing the scatter.
+    lower = position.nan_to_num(0.0).floor().clamp(0, n_atoms - 2)
+    upper_share = position - lower  # in [0, 1]: the part of p_i that goes to the upper neighbour
+    lower_index = lower.long()
+    next_probs = next_probs.expand(*shifted.shape[:-1], n_atoms)
+    upper_mass = next_probs * upper_share
+    projected = th.zeros_like(next_probs).scatter_add_(-1, lower_index, next_probs - upper_mass)
+    return projected.scatter_add_(-1, lower_index + 1, upper_mass)
 
 
 def categorical_cross_entropy(logits: th.Tensor, target_probs: th.Tensor) -> th.Tensor:
@@ -225,10 +234,22 @@ def mstep_loss(
     ``alpha * (epsilon - sg(KL))`` (they grow while KL exceeds epsilon).
     """
     mean_old, stddev_old = mean_old.detach(), stddev_old.detach()
-    actions, weights = actions.detach(), weights.detach()
-    log_prob_mean = gaussian_log_prob(actions, mean, stddev_old)  # [N, B]
-    log_prob_stddev = gaussian_log_prob(actions, mean_old, stddev)  # [N, B]
-    policy_loss = -(weights * (log_prob_mean + log_prob_stddev)).sum(dim=0).mean()
+    with th.no_grad():
+        # Weighted sufficient statistics over the N samples, centred on mu_old so that no
+        # large terms cancel: c = a - mu_old, S0 = sum_j w_j, S1 = sum_j w_j c_j, S2 = sum_j w_j c_j^2.
+        centred = actions.detach() - mean_old  # [N, B, D]
+        weights = weights.detach().unsqueeze(-1)  # [N, B, 1]
+        s0 = weights.sum(dim=0)  # [B, 1]
+        s1 = (weights * centred).sum(dim=0)  # [B, D]
+        s2 = (weights * centred.pow(2)).sum(dim=0)  # [B, D]
+    # sum_j w_j log N(a_j; mu, sigma_old) and sum_j w_j log N(a_j; mu_old, sigma), in closed form
+    # from the statistics: the same value and gradients as summing over the samples, O(B D) instead of O(N B D).
+    shift = mean - mean_old  # [B, D]
+    log_norm = 0.5 * math.log(2 * math.pi)
+    weighted_mean_ll = (-0.5 * (s2 - 2.0 * shift * s1 + shift.pow(2) * s0) / stddev_old.pow(2)
+                        - s0 * (stddev_old.log() + log_norm)).sum(dim=-1)  # fmt: skip
+    weighted_stddev_ll = (-0.5 * s2 / stddev.pow(2) - s0 * (stddev.log() + log_norm)).sum(dim=-1)  # [B]
+    policy_loss = -(weighted_mean_ll + weighted_stddev_ll).mean()
     kl_mean, kl_stddev = decoupled_kl(mean_old, stddev_old, mean, stddev)  # [D], [D]
     if alpha_mean.numel() == 1:  # one multiplier for all dimensions: constrain the summed KL
         kl_mean_c, kl_stddev_c = kl_mean.sum(0, keepdim=True), kl_stddev.sum(0, keepdim=True)

@@ -17,6 +17,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
 from stable_baselines3.common.utils import polyak_update
 
+from mompo_sb3 import runtime
 from mompo_sb3.buffers import MultiRewardReplayBuffer
 from mompo_sb3.losses import (
     DUAL_PARAMETER_FLOOR,
@@ -98,12 +99,25 @@ class MOMPO(OffPolicyAlgorithm):
         matrix products (a bf16 snapshot of the target, refreshed at each target update; fp32
         activations). Several times faster on CPUs with AMX; see docs/benchmarks.md for its
         measured effect on learning.
+    :param bf16_critic: run the online critic's forward and backward (batch B) under bfloat16
+        autocast: matrix products in bf16, fp32 master weights, optimizer and loss. About 2x
+        faster critic training on CPUs with AMX (and GPUs with bf16); see docs/benchmarks.md for
+        its measured effect on learning. The policy, the E-step and the M-step stay fp32.
     :param flush_denormal: run updates with ``torch.set_flush_denormal(True)`` (denormal
         floats, common in ELU tails and Adam's moments, are very slow on x86 CPUs); set back
         to False when ``train`` returns. No effect where unsupported.
+    :param tune_allocator: at set-up, make glibc's malloc keep freed memory for reuse
+        (:func:`mompo_sb3.runtime.tune_allocator`, process-wide, once): without it each update's
+        megabyte-sized temporaries cost thousands of page faults (about 2x slower updates
+        measured here). Keeps up to 1 GiB of freed memory mapped; no effect without glibc.
     :param compile_target: ``torch.compile`` the bf16 evaluation (fuses the activations between
         the bf16 products; some seconds of compilation at the first update; falls back to eager
         with a warning if compilation fails). Applies to the ``bf16_target`` path only.
+    :param compile_update: ``torch.compile`` the rest of the update: the online critic and policy
+        passes, the E-step, the M-step and the losses, with their backward (one fused graph
+        instead of hundreds of small ops). Costs ~5-15 s of compilation at the first update
+        (2 CPU cores); falls back to eager with a warning if compilation fails. Not applied
+        with learned teacher bounds (their per-state bisection stays eager).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -148,8 +162,11 @@ class MOMPO(OffPolicyAlgorithm):
         target_update_period: int = 100,
         max_grad_norm: float = 40.0,
         bf16_target: bool = False,
+        bf16_critic: bool = False,
         compile_target: bool = True,
+        compile_update: bool = False,
         flush_denormal: bool = True,
+        tune_allocator: bool = True,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -192,8 +209,11 @@ class MOMPO(OffPolicyAlgorithm):
         self.target_update_period = int(target_update_period)
         self.max_grad_norm = float(max_grad_norm)
         self.bf16_target = bool(bf16_target)
+        self.bf16_critic = bool(bf16_critic)
         self.compile_target = bool(compile_target)
+        self.compile_update = bool(compile_update)
         self.flush_denormal = bool(flush_denormal)
+        self.tune_allocator = bool(tune_allocator)
         self.teacher_epsilon_max = float(teacher_epsilon_max)
         teacher_objectives = build_teacher_objectives(teachers, teacher_epsilon)
         self.objectives = self._build_objectives(
@@ -276,6 +296,8 @@ class MOMPO(OffPolicyAlgorithm):
 
     def _setup_model(self) -> None:
         self._validate()
+        if self.tune_allocator:
+            runtime.tune_allocator()
         if self.n_vector_rewards and self.replay_buffer_class is None:
             self.replay_buffer_class = MultiRewardReplayBuffer
             self.replay_buffer_kwargs = {
@@ -314,6 +336,8 @@ class MOMPO(OffPolicyAlgorithm):
         for objective in self.value_objectives:
             objective.to(self.device)
         self._low_precision_target = None  # built at the first update (after any load)
+        self._compiled_losses = None  # built at the first update
+        self._compiled_target = None  # built at the first update
 
     def _create_aliases(self) -> None:
         self.actor = self.policy.actor
@@ -364,44 +388,134 @@ class MOMPO(OffPolicyAlgorithm):
     def _gradient_step(self, data: ReplayBufferSamples) -> th.Tensor:
         """One MO-MPO update; returns the stats vector (see ``_stat_names``)."""
         policy = self.policy
-        atoms = policy.atoms  # [A]
-        n = self.n_action_samples
+        sampled, mean_old, stddev_old, target_probs, q_values = self._target_pass(data)
+        losses, stats = self._loss_function()(
+            data.observations, data.actions, data.next_observations, target_probs, q_values, sampled, mean_old,
+            stddev_old,
+        )  # fmt: skip
+        optimizers = (self.actor.optimizer, self.critic.optimizer, policy.dual_optimizer)
+        for optimizer in optimizers:
+            optimizer.zero_grad(set_to_none=True)
+        losses.sum().backward()
+        actor_norm = th.nn.utils.clip_grad_norm_(
+            self.actor.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
+        )
+        critic_norm = th.nn.utils.clip_grad_norm_(
+            self.critic.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
+        )
+        losses = losses.detach()
+        checks = th.cat([losses, actor_norm.reshape(1), critic_norm.reshape(1)])
+        if not bool(th.isfinite(checks).all()):
+            self._raise_non_finite(checks)
+        for optimizer in optimizers:
+            optimizer.step()
+        with th.no_grad():
+            for parameter in policy.duals.parameters():
+                parameter.clamp_(min=DUAL_PARAMETER_FLOOR)
+        return th.cat([losses, stats])
+
+    @th.no_grad()
+    def _target_pass(self, data: ReplayBufferSamples) -> tuple[th.Tensor, ...]:
+        """Target-policy samples at s', the projected critic target and every objective's Q on the samples.
+
+        One set of N samples per state and one target-critic pass over the B*N pairs serve
+        both the bootstrap and the E-step (evaluated at s', as acme does).
+        """
         gamma_n = data.discounts if data.discounts is not None else self.gamma
         discounts = (gamma_n * (1.0 - data.dones)).squeeze(-1)  # [B]
         rewards = data.rewards.index_select(1, self._reward_columns)  # [B, H]
+        batch, action_dim = data.actions.shape
+        noise = th.randn((self.n_action_samples, batch, action_dim), device=data.actions.device)  # [N, B, D]
+        sampled, mean_old, stddev_old, target_probs, q_reward = self._target_function()(
+            data.next_observations, rewards, discounts, noise
+        )
+        q_values = [q_reward]  # [H, N, B]
+        for objective in self.value_objectives:
+            q_values.append(objective.q_values(data.next_observations, sampled).unsqueeze(0))  # [1, N, B]
+        return sampled, mean_old, stddev_old, target_probs, th.cat(q_values, dim=0)  # q_values [K, N, B]
 
-        with th.no_grad():
-            # One set of target-policy samples at s' and one target-critic pass over the B*N
-            # pairs serve both the bootstrap and the E-step (evaluated at s', as acme does).
-            mean_old, stddev_old = policy.distribution(data.next_observations, target=True)  # [B, D]
-            batch, action_dim = mean_old.shape
-            sampled = mean_old + stddev_old * th.randn((n, batch, action_dim), device=mean_old.device)  # [N, B, D]
-            features = policy.extract_features(data.next_observations, policy.critic_features_extractor_target)  # [B, F]
-            if self.bf16_target:
-                logits = self._low_precision_critic()(features, sampled)  # [N, B, H, A]
-            else:
-                logits = self.critic_target(features.expand(n, *features.shape), sampled)  # [N, B, H, A]
-            probs = th.softmax(logits.float(), dim=-1)  # [N, B, H, A]
-            q_reward = probs @ atoms  # [N, B, H]
-            bootstrap = probs.mean(dim=0)  # [B, H, A]: the mixture over the N samples
-            target_probs = categorical_l2_project(bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms)
-            q_values = [q_reward.permute(2, 0, 1)]  # [H, N, B]
-            for objective in self.value_objectives:
-                q_values.append(objective.q_values(data.next_observations, sampled).unsqueeze(0))  # [1, N, B]
-            q_values = th.cat(q_values, dim=0)  # [K, N, B]
+    def _target_distributions(self, next_observations, rewards, discounts, noise) -> tuple[th.Tensor, ...]:
+        """The target networks' part of ``_target_pass`` (compiled as one graph with ``compile_update``)."""
+        policy = self.policy
+        atoms = policy.atoms  # [A]
+        mean_old, stddev_old = policy.distribution(next_observations, target=True)  # [B, D]
+        sampled = mean_old + stddev_old * noise  # [N, B, D]
+        features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
+        if self.bf16_target and self._compiled_target:
+            logits = self._low_precision_critic().evaluate(features, sampled)  # inlined in this graph
+        elif self.bf16_target:
+            logits = self._low_precision_critic()(features, sampled)  # [N, B, H, A]
+        else:
+            logits = self.critic_target(features.expand(noise.shape[0], *features.shape), sampled)
+        probs = th.softmax(logits.float(), dim=-1)  # [N, B, H, A]
+        q_reward = (probs @ atoms).permute(2, 0, 1)  # [H, N, B]
+        bootstrap = probs.mean(dim=0)  # [B, H, A]: the mixture over the N samples
+        target_probs = categorical_l2_project(bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms)
+        return sampled, mean_old, stddev_old, target_probs, q_reward
 
+    def _target_function(self):
+        """``_target_distributions``, compiled when ``compile_update`` (built at the first update)."""
+        if self._compiled_target is None:
+            self._compiled_target = False
+            if self.compile_update:
+                self._low_precision_critic() if self.bf16_target else None  # built before tracing
+                try:
+                    self._compiled_target = th.compile(self._target_distributions, dynamic=False)
+                except Exception as err:  # pragma: no cover - depends on the toolchain
+                    warnings.warn(f"torch.compile unavailable ({err}); the target pass runs eager", stacklevel=3)
+        return self._call_compiled_target if self._compiled_target else self._target_distributions
+
+    def _call_compiled_target(self, *args) -> tuple[th.Tensor, ...]:
+        try:
+            return self._compiled_target(*args)
+        except Exception as err:  # compilation problems show up at the first call
+            warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); the target pass runs eager", stacklevel=2)
+            self._compiled_target = False
+            return self._target_distributions(*args)
+
+    def _loss_function(self):
+        """``_losses``, compiled with its backward when ``compile_update`` (built at the first update)."""
+        if self._compiled_losses is None:
+            self._compiled_losses = False
+            if self.compile_update and self._learned_index.numel():
+                warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=3)
+            elif self.compile_update:
+                try:
+                    self._compiled_losses = th.compile(self._losses, dynamic=False)
+                except Exception as err:  # pragma: no cover - depends on the toolchain
+                    warnings.warn(f"torch.compile unavailable ({err}); the update runs eager", stacklevel=3)
+        return self._call_compiled_losses if self._compiled_losses else self._losses
+
+    def _call_compiled_losses(self, *args) -> tuple[th.Tensor, th.Tensor]:
+        try:
+            return self._compiled_losses(*args)
+        except Exception as err:  # compilation problems show up at the first call
+            warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); the update runs eager", stacklevel=2)
+            self._compiled_losses = False
+            return self._losses(*args)
+
+    def _losses(
+        self, observations, actions, next_observations, target_probs, q_values, sampled, mean_old, stddev_old
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """The update's losses [6] (summed for one backward) and its statistics (no gradient).
+
+        Losses: critic cross-entropy, M-step policy loss, its KL penalty, the alphas' loss, the
+        temperatures' loss, the learned bounds' loss.
+        """
+        policy = self.policy
         # Critic: cross-entropy of the online critic against the projected target.
-        critic_features = policy.extract_features(data.observations, policy.critic_features_extractor)
-        critic_loss = categorical_cross_entropy(self.critic(critic_features, data.actions), target_probs)
+        critic_features = policy.extract_features(observations, policy.critic_features_extractor)
+        with th.autocast(self.device.type, dtype=th.bfloat16, enabled=self.bf16_critic):
+            critic_logits = self.critic(critic_features, actions)
+        critic_loss = categorical_cross_entropy(critic_logits.float(), target_probs)
 
         # M-step inputs: the online policy at s' (its encoder output feeds learned epsilons).
-        actor_features = policy.extract_features(data.next_observations, policy.actor_features_extractor)
+        actor_features = policy.extract_features(next_observations, policy.actor_features_extractor)
         mean, stddev, hidden = self.actor.forward_with_hidden(actor_features)  # [B, D], [B, D], [B, H]
 
         # E-step: one temperature dual per objective with a fixed bound; combined weights are the sum of the q_k.
         temperatures = policy.duals.temperatures()  # [K]
-        n_learned = self._learned_index.numel()
-        if n_learned:
+        if self._learned_index.numel():
             estep = temperature_dual(
                 q_values[self._fixed_index], temperatures[self._fixed_index], self._epsilons[self._fixed_index]
             )
@@ -430,44 +544,22 @@ class MOMPO(OffPolicyAlgorithm):
             sampled, weights, mean, stddev, mean_old, stddev_old, alpha_mean, alpha_stddev,
             self.epsilon_mean, self.epsilon_stddev,
         )  # fmt: skip
-
         losses = th.stack([critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, estep.temperature_loss,
                            epsilon_loss])  # fmt: skip
-        total = losses.sum()
-        optimizers = (self.actor.optimizer, self.critic.optimizer, policy.dual_optimizer)
-        for optimizer in optimizers:
-            optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        actor_norm = th.nn.utils.clip_grad_norm_(
-            self.actor.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
+        stats = th.cat(
+            [
+                mstep.kl_mean.detach().mean().reshape(1),
+                mstep.kl_stddev.detach().mean().reshape(1),
+                alpha_mean.detach().mean().reshape(1),
+                alpha_stddev.detach().mean().reshape(1),
+                stddev.detach().mean().reshape(1),
+                all_temperatures,
+                kl_rel,
+                q_values.mean(dim=(1, 2)),
+                bounds[self._learned_index],
+            ]
         )
-        critic_norm = th.nn.utils.clip_grad_norm_(
-            self.critic.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
-        )
-        checks = th.cat([losses.detach(), actor_norm.reshape(1), critic_norm.reshape(1)])
-        if not bool(th.isfinite(checks).all()):
-            self._raise_non_finite(checks)
-        for optimizer in optimizers:
-            optimizer.step()
-        with th.no_grad():
-            for parameter in policy.duals.parameters():
-                parameter.clamp_(min=DUAL_PARAMETER_FLOOR)
-
-        with th.no_grad():
-            return th.cat(
-                [
-                    losses.detach(),
-                    mstep.kl_mean.mean().reshape(1),
-                    mstep.kl_stddev.mean().reshape(1),
-                    alpha_mean.detach().mean().reshape(1),
-                    alpha_stddev.detach().mean().reshape(1),
-                    stddev.detach().mean().reshape(1),
-                    all_temperatures,
-                    kl_rel,
-                    q_values.mean(dim=(1, 2)),
-                    bounds[self._learned_index],
-                ]
-            )
+        return losses, stats
 
     _CHECK_NAMES = ("critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "epsilon_loss",
                     "policy gradient norm", "critic gradient norm")  # fmt: skip
@@ -527,6 +619,8 @@ class MOMPO(OffPolicyAlgorithm):
             "_fixed_index",
             "_learned_index",
             "_low_precision_target",
+            "_compiled_losses",
+            "_compiled_target",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

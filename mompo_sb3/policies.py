@@ -119,7 +119,11 @@ def _mixed_precision_forward(
     per_state = (features.to(dtype) @ w_features).float() + bias  # [B, H1]
     per_action = (actions.clamp(-1.0, 1.0).reshape(n_samples * batch, -1).to(dtype) @ w_actions).float()
     hidden = (per_action.view(n_samples, batch, -1) + per_state).view(n_samples * batch, -1)  # [N*B, H1]
-    normalised = F.layer_norm(hidden, (hidden.shape[-1],), norm_weight, norm_bias, norm_eps)
+    # LayerNorm from the first two moments, one pass over the row instead of two (fused by
+    # torch.compile); the pre-activations are O(1), so E[x^2] - E[x]^2 loses nothing in fp32.
+    mean = hidden.mean(dim=-1, keepdim=True)
+    variance = (hidden * hidden).mean(dim=-1, keepdim=True) - mean * mean
+    normalised = (hidden - mean) * th.rsqrt(variance.clamp_min(0.0) + norm_eps) * norm_weight + norm_bias
     hidden = 2.0 * th.sigmoid(2.0 * normalised) - 1.0  # = tanh; inductor's CPU tanh is several times slower
     for weight, layer_bias in weights[2:-1]:
         hidden = F.elu((hidden.to(dtype) @ weight).float() + layer_bias)
@@ -147,17 +151,31 @@ class LowPrecisionCritic:
         self.refresh()
 
     def refresh(self) -> None:
+        """Re-cast the source critic's weights, in place (the tensors keep their identity, so a
+        compiled caller sees the same inputs and is not recompiled)."""
         linears = [m for m in self.critic.torso if isinstance(m, nn.Linear)] + [self.critic.logits]
         first = linears[0].weight.detach()  # [H1, F + D]
         action_dim = first.shape[1] - self.critic.features_dim
         transposed = first.t().contiguous()
-        self.weights = [
+        weights = [
             (transposed[:-action_dim].to(self.dtype).contiguous(), linears[0].bias.detach().float().clone()),
             (transposed[-action_dim:].to(self.dtype).contiguous(), linears[0].bias.detach().float().clone()),
         ]
-        self.weights += [(m.weight.detach().t().contiguous().to(self.dtype), m.bias.detach().float().clone())
-                         for m in linears[1:]]  # fmt: skip
+        weights += [(m.weight.detach().t().contiguous().to(self.dtype), m.bias.detach().float().clone())
+                    for m in linears[1:]]  # fmt: skip
+        current = [t for pair in self.weights for t in pair]
+        fresh = [t for pair in weights for t in pair]
+        if len(current) == len(fresh) and all(old.shape == new.shape for old, new in zip(current, fresh, strict=True)):
+            for old, new in zip(current, fresh, strict=True):
+                old.copy_(new)
+        else:
+            self.weights = weights
         self.norm = self.critic.torso[1]
+
+    def evaluate(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """The uncompiled evaluation, for callers that compile it as part of a larger graph."""
+        out = _mixed_precision_forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
+        return out.view(actions.shape[0], actions.shape[1], self.critic.n_heads, self.critic.n_atoms)
 
     def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """features [B, F], actions [N, B, D] -> logits [N, B, H, A]."""
@@ -344,7 +362,12 @@ class MOMPOPolicy(BasePolicy):
         return data
 
     def set_training_mode(self, mode: bool) -> None:
-        for module in (self.actor_features_extractor, self.actor, self.critic_features_extractor, self.critic):
+        online = (self.actor_features_extractor, self.actor, self.critic_features_extractor, self.critic)
+        # SB3 calls this before every predict (each env step): walking every submodule costs
+        # ~60 us, so skip it when the online networks are already in that mode.
+        if self.training == mode and all(module.training == mode for module in online):
+            return
+        for module in online:
             module.train(mode)
         self.training = mode
 

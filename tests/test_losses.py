@@ -194,3 +194,23 @@ def test_mstep_keeps_kl_within_bounds_and_alphas_rise_on_violation():
 def test_inverse_softplus_round_trip():
     for value in (1e-4, 0.5, 10.0, 1000.0):
         assert softplus_dual(th.tensor(inverse_softplus_dual(value))).item() == pytest.approx(value, rel=1e-6)
+
+
+def test_mstep_closed_form_equals_the_sum_over_samples():
+    """The M-step's sufficient-statistics form gives the per-sample weighted likelihood's value and gradients."""
+    gen = th.Generator().manual_seed(7)
+    n, b, d = 20, 16, 5
+    mean_old, stddev_old = th.randn(b, d, generator=gen), th.rand(b, d, generator=gen) * 0.5 + 1e-3
+    actions = mean_old + stddev_old * th.randn(n, b, d, generator=gen)
+    weights = th.softmax(th.randn(3, n, b, generator=gen), dim=1).sum(0)  # three objectives' q_k
+    mean = (mean_old + 0.01 * th.randn(b, d, generator=gen)).requires_grad_(True)
+    stddev = (stddev_old * (1 + 0.01 * th.rand(b, d, generator=gen))).requires_grad_(True)
+    alphas = th.ones(d), th.ones(d)
+    ours = mstep_loss(actions, weights, mean, stddev, mean_old, stddev_old, *alphas, 5e-3, 5e-6).policy_loss
+    grads = th.autograd.grad(ours, (mean, stddev))
+    direct = -(weights * (gaussian_log_prob(actions, mean, stddev_old) + gaussian_log_prob(actions, mean_old, stddev)))
+    direct = direct.sum(0).mean()
+    direct_grads = th.autograd.grad(direct, (mean, stddev))
+    assert ours.item() == pytest.approx(direct.item(), rel=1e-12)
+    for g, ref in zip(grads, direct_grads, strict=True):
+        assert th.allclose(g, ref, rtol=1e-9, atol=1e-12)

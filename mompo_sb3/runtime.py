@@ -1,0 +1,48 @@
+"""Process-level settings that make CPU training fast: the C allocator.
+
+PyTorch's CPU allocator has no cache: every intermediate tensor is a ``malloc`` and a
+``free``. glibc serves allocations above its mmap threshold (128 KiB at start, raised
+dynamically) with fresh ``mmap`` pages and returns freed memory at the top of the heap to
+the OS above its trim threshold (also 128 KiB). An MO-MPO update makes megabyte-sized
+temporaries (the target critic over B·N = 5120 state-action pairs), so each update then pays
+thousands of page faults: measured on the 2-core dev machine (a VM, where a fault is
+expensive), the compiled bf16 target pass takes ~11 ms with glibc's defaults and ~5 ms with
+the settings below (``python benchmarks/update_speed.py --allocator default``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import functools
+import sys
+
+# mallopt(3) parameters (glibc's malloc.h).
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+
+#: Allocations up to this size come from the heap, not from fresh mmap pages (glibc's maximum).
+MMAP_THRESHOLD = 32 << 20
+#: Free memory at the top of the heap is kept up to this size instead of being returned to the OS.
+TRIM_THRESHOLD = 1 << 30
+
+
+@functools.cache
+def tune_allocator() -> bool:
+    """Keep freed memory in glibc's heap for reuse (``mallopt``), once per process.
+
+    Sets ``M_MMAP_THRESHOLD`` to 32 MiB and ``M_TRIM_THRESHOLD`` to 1 GiB, the same as running
+    with ``MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824``. The cost: up to
+    1 GiB of freed memory stays mapped to the process (it is reused by later allocations).
+    Returns True if the settings were applied, False where there is no glibc (macOS, Windows,
+    musl) or it refused them; then nothing changes.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
