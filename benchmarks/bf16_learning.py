@@ -1,9 +1,11 @@
-"""Effect of the bf16 target-critic pass on learning: the same runs in fp32 and bf16.
+"""Effect of the fast options on learning: the same runs in fp32, with the bf16 target pass,
+with the bf16 target pass + bf16 online critic, and with both plus the compiled update.
 
 Pendulum-v1 (the CI learning task's settings), several seeds each, deterministic evaluation
 over 10 episodes at the end. Prints a table and writes ``--out`` (CSV).
 
     python benchmarks/bf16_learning.py --seeds 3 --steps 6000
+    python benchmarks/bf16_learning.py --variants fp32 bf16-all-compiled
 """
 
 from __future__ import annotations
@@ -20,12 +22,19 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from mompo_sb3 import MOMPO
 
+VARIANTS = {
+    "fp32": dict(bf16_target=False),
+    "bf16-target": dict(bf16_target=True),
+    "bf16-all": dict(bf16_target=True, bf16_critic=True),
+    "bf16-all-compiled": dict(bf16_target=True, bf16_critic=True, compile_update=True),
+}
 
-def run(seed: int, steps: int, bf16: bool) -> tuple[float, float]:
+
+def run(seed: int, steps: int, variant: str) -> tuple[float, float]:
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=seed, learning_starts=1000, train_freq=1, n_steps=1, v_min=-1500.0,
         v_max=0.0, learning_rate=3e-4, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[256, 256])),
-        bf16_target=bf16,
+        **VARIANTS[variant],
     )  # fmt: skip
     start = time.time()
     model.learn(steps)
@@ -39,23 +48,24 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=6000)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     parser.add_argument("--out", type=Path, default=Path("docs/results/bf16_learning.csv"))
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     rows = []
     for seed in range(args.seeds):
-        for bf16 in (False, True):
-            ret, elapsed = run(seed, args.steps, bf16)
-            rows.append({"seed": seed, "precision": "bf16" if bf16 else "fp32", "return": ret, "seconds": elapsed})
+        for variant in args.variants:
+            ret, elapsed = run(seed, args.steps, variant)
+            rows.append({"seed": seed, "variant": variant, "return": ret, "seconds": elapsed})
             print(rows[-1], flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    with open(args.out, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    for precision in ("fp32", "bf16"):
-        values = np.array([r["return"] for r in rows if r["precision"] == precision])
-        print(f"{precision}: return {values.mean():.1f} +- {values.std():.1f} over {len(values)} seeds ({args.steps} steps)")
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            with open(args.out, "w", newline="") as f:  # rewritten after every run: a checkpoint
+                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
+    for variant in args.variants:
+        values = np.array([r["return"] for r in rows if r["variant"] == variant])
+        print(f"{variant}: return {values.mean():.1f} +- {values.std():.1f} over {len(values)} seeds ({args.steps} steps)")
 
 
 if __name__ == "__main__":

@@ -108,8 +108,14 @@ def main() -> None:
         parser.error(f"unknown variants {sorted(unknown)}; choose from {sorted(settings)}")
     variants = {
         name: MOMPO(
-            "MlpPolicy", env, buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
-            tune_allocator=args.allocator == "tuned", **settings[name]
+            "MlpPolicy",
+            env,
+            buffer_size=20_000,
+            value_objectives=[FrozenGaussianObjective()],
+            n_steps=1,
+            seed=0,
+            tune_allocator=args.allocator == "tuned",
+            **settings[name],
         )  # fmt: skip
         for name in names
     }

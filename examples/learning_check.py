@@ -2,11 +2,15 @@
 
     python examples/learning_check.py point_mass-origin --steps 60000
     python examples/learning_check.py mo-hopper-2obj --steps 60000      # needs mo-gymnasium
+    python examples/learning_check.py point_mass-origin --fast          # bf16 + compiled update
 
 ``point_mass-origin``: the suite's mompo/point_mass-origin-v0, the task reward alone.
 ``mo-hopper-2obj``: mo-gymnasium's mo-hopper-2obj-v5 through its LinearReward wrapper, so
 that ``info["vector_reward"]`` carries (forward, jump); MOMPO gets one critic head and one KL
 bound per objective and no scalar task objective.
+
+``--fast`` trains with ``bf16_target``, ``bf16_critic`` and ``compile_update`` (written to
+``--out``/TASK-fast/), to compare its curve with the default fp32 one.
 
 Writes ``--out``/TASK/curve.csv (deterministic evaluations: return and, for the
 multi-objective task, each objective's return), curve.png and summary.md.
@@ -27,6 +31,7 @@ import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO
 
 SMALL_NETS = dict(net_arch=dict(pi=[256, 256], qf=[256, 256]))
+FAST = dict(bf16_target=True, bf16_critic=True, compile_update=True)
 
 
 def make_env(task: str) -> gym.Env:
@@ -83,10 +88,11 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument("--fast", action="store_true", help="bf16_target, bf16_critic and compile_update")
     parser.add_argument("--plot-only", action="store_true", help="redraw curve.png/summary.md from an existing curve.csv")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
-    out = args.out / args.task
+    out = args.out / (args.task + ("-fast" if args.fast else ""))
     out.mkdir(parents=True, exist_ok=True)
     if args.task == "point_mass-origin":
         kwargs = dict(v_min=0.0, v_max=100.0)
@@ -94,7 +100,7 @@ def main() -> None:
         kwargs = dict(epsilon=None, vector_reward_epsilons=[0.1, 0.1], vector_reward_names=["forward", "jump"],
                       v_min=-50.0, v_max=400.0)  # fmt: skip
     model = MOMPO("MlpPolicy", make_env(args.task), seed=args.seed, train_freq=1, learning_starts=5000,
-                  policy_kwargs=SMALL_NETS, learning_rate=3e-4, **kwargs)  # fmt: skip
+                  policy_kwargs=SMALL_NETS, learning_rate=3e-4, **kwargs, **(FAST if args.fast else {}))  # fmt: skip
     rows: list = []
     if args.plot_only:
         with open(out / "curve.csv") as f:
@@ -117,13 +123,14 @@ def main() -> None:
             ax.plot(steps, [r[key] for r in rows], label=label)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(f"mean return ({args.eval_episodes} deterministic episodes)")
-    ax.set_title(f"MOMPO on {args.task} (seed {args.seed})")
+    ax.set_title(f"MOMPO on {args.task} (seed {args.seed}{', bf16 + compiled' if args.fast else ''})")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "curve.png", dpi=120)
     last = rows[-1]
     summary = [f"# MOMPO learning check: {args.task}", "",
-               f"Command: `python examples/learning_check.py {args.task} --steps {args.steps} --seed {args.seed}`"
+               f"Command: `python examples/learning_check.py {args.task} --steps {args.steps} --seed {args.seed}"
+               f"{' --fast' if args.fast else ''}`"
                + (f" (stopped at {int(rows[-1]['step'])} steps; plotted with --plot-only)" if args.plot_only else ""), "",
                f"Final evaluation at {int(last['step'])} steps: return {last['return_mean']:.1f} +- {last['return_std']:.1f}"
                + "".join(f", {k} {v:.1f}" for k, v in last.items() if k.startswith("objective_")), "",

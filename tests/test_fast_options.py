@@ -1,0 +1,126 @@
+"""The speed options: bf16 online critic, compiled update, allocator tuning, and their equivalences."""
+
+from __future__ import annotations
+
+import platform
+import sys
+import warnings
+
+import numpy as np
+import pytest
+import torch as th
+
+from mompo_sb3 import MOMPO
+from mompo_sb3.losses import categorical_l2_project
+from mompo_sb3.runtime import tune_allocator
+
+SMALL = dict(
+    policy_kwargs=dict(net_arch=dict(pi=[32, 32], qf=[64, 64])),
+    learning_starts=50,
+    batch_size=32,
+    buffer_size=5000,
+    train_freq=1,
+    n_action_samples=8,
+    target_update_period=10,
+)
+
+
+def params_of(model):
+    return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
+
+
+def test_tune_allocator_is_applied_once_on_glibc():
+    first = tune_allocator()
+    assert isinstance(first, bool)
+    assert tune_allocator() is first  # cached: mallopt is called once per process
+    if sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc":
+        assert first is True
+
+
+def test_projection_propagates_a_nan_return_without_failing():
+    atoms = th.linspace(-10, 10, 11)
+    probs = th.softmax(th.randn(3, 11), -1)
+    rewards = th.tensor([1.0, float("nan"), -2.0])
+    out = categorical_l2_project(probs, rewards, th.full((3,), 0.9), atoms)
+    assert th.isnan(out[1]).any()  # reaches the loss and the non-finite check
+    assert th.isfinite(out[[0, 2]]).all() and th.allclose(out[[0, 2]].sum(-1), th.ones(2))
+
+
+def one_batch_gradients(model, data):
+    """Critic loss and critic gradient of one update's losses on a fixed batch (no optimizer step)."""
+    sampled, mean_old, stddev_old, target_probs, q_values = model._target_pass(data)
+    losses, _ = model._losses(data.observations, data.actions, data.next_observations, target_probs, q_values,
+                              sampled, mean_old, stddev_old)  # fmt: skip
+    model.critic.optimizer.zero_grad()
+    losses[0].backward()
+    grad = th.cat([p.grad.flatten() for p in model.critic.parameters()])
+    return losses[0].item(), grad
+
+
+def test_bf16_critic_gives_the_fp32_loss_and_gradient_direction():
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(300)  # a critic with some structure
+    data = model.replay_buffer.sample(256)
+    th.manual_seed(1)
+    loss32, grad32 = one_batch_gradients(model, data)
+    model.bf16_critic = True
+    th.manual_seed(1)
+    loss16, grad16 = one_batch_gradients(model, data)
+    assert loss16 == pytest.approx(loss32, rel=2e-2)
+    cosine = th.nn.functional.cosine_similarity(grad16, grad32, dim=0).item()
+    assert cosine > 0.98, cosine
+
+
+def gradients(losses, model):
+    model.policy.zero_grad(set_to_none=True)
+    losses.sum().backward()
+    return [p.grad.clone() for p in model.policy.parameters() if p.grad is not None]
+
+
+@pytest.mark.parametrize("bf16", [False, True], ids=["fp32", "bf16"])
+def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path, bf16):
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile_update=True, bf16_target=bf16, bf16_critic=bf16, **SMALL)
+    rtol = 2e-2 if bf16 else 1e-4  # bf16: rounding happens at other points in the fused kernels
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
+        model.learn(80)  # 30 updates, 3 target updates
+    assert model._compiled_losses and model._compiled_target  # still compiled, no fallback
+    # On one batch, the compiled graphs give the eager values and gradients (fused kernels only reorder sums).
+    data = model.replay_buffer.sample(32)
+    gamma_n = model.gamma * (1.0 - data.dones.squeeze(-1))
+    inputs = (data.next_observations, data.rewards, gamma_n, th.randn(8, 32, 1))
+    for fast, slow in zip(model._compiled_target(*inputs), model._target_distributions(*inputs), strict=True):
+        assert th.allclose(fast, slow, rtol=rtol, atol=rtol * 1e-2)
+    sampled, mean_old, stddev_old, target_probs, q_values = model._target_pass(data)
+    args = (data.observations, data.actions, data.next_observations, target_probs, q_values, sampled, mean_old,
+            stddev_old)  # fmt: skip
+    fast_losses, fast_stats = model._compiled_losses(*args)
+    slow_losses, slow_stats = model._losses(*args)
+    assert th.allclose(fast_losses, slow_losses, rtol=rtol, atol=1e-6)
+    assert th.allclose(fast_stats, slow_stats, rtol=rtol, atol=1e-6)
+    for fast, slow in zip(gradients(fast_losses, model), gradients(slow_losses, model), strict=True):
+        if bf16:
+            assert th.nn.functional.cosine_similarity(fast.flatten(), slow.flatten(), dim=0) > 0.99
+        else:
+            assert th.allclose(fast, slow, rtol=1e-3, atol=1e-5 * slow.abs().max().item() + 1e-8)
+    # Target updates change the bf16/fp32 target weights in place: training on never recompiles.
+    with th._dynamo.config.patch(error_on_recompile=True), warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        model.learn(30, reset_num_timesteps=False)
+    assert model._compiled_losses and model._compiled_target
+    model.save(tmp_path / "compiled")
+    loaded = MOMPO.load(tmp_path / "compiled", env=model.get_env())
+    assert loaded.compile_update and loaded._compiled_losses is None  # rebuilt at its first update
+    obs = model.get_env().reset()
+    np.testing.assert_allclose(
+        model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0], rtol=1e-6
+    )
+
+
+def test_set_training_mode_follows_predict_and_train():
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(60)
+    model.predict(model.get_env().reset())
+    assert not model.policy.training and not any(m.training for m in model.policy.actor.modules())
+    model.train(gradient_steps=1, batch_size=16)
+    assert model.policy.training and all(m.training for m in model.policy.critic.modules())
