@@ -442,7 +442,7 @@ class MOMPO(OffPolicyAlgorithm):
         sampled = mean_old + stddev_old * noise  # [N, B, D]
         features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
         if self.bf16_target and self._compiled_target:
-            logits = self._low_precision_critic().evaluate(features, sampled)  # inlined in this graph
+            logits = self._low_precision_critic().evaluate(features, sampled)  # traced into the compiled graph
         elif self.bf16_target:
             logits = self._low_precision_critic()(features, sampled)  # [N, B, H, A]
         else:
@@ -458,20 +458,10 @@ class MOMPO(OffPolicyAlgorithm):
         if self._compiled_target is None:
             self._compiled_target = False
             if self.compile_update:
-                self._low_precision_critic() if self.bf16_target else None  # built before tracing
-                try:
-                    self._compiled_target = th.compile(self._target_distributions, dynamic=False)
-                except Exception as err:  # pragma: no cover - depends on the toolchain
-                    warnings.warn(f"torch.compile unavailable ({err}); the target pass runs eager", stacklevel=3)
-        return self._call_compiled_target if self._compiled_target else self._target_distributions
-
-    def _call_compiled_target(self, *args) -> tuple[th.Tensor, ...]:
-        try:
-            return self._compiled_target(*args)
-        except Exception as err:  # compilation problems show up at the first call
-            warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); the target pass runs eager", stacklevel=2)
-            self._compiled_target = False
-            return self._target_distributions(*args)
+                if self.bf16_target:
+                    self._low_precision_critic()  # the snapshot exists before tracing
+                self._compiled_target = runtime.CompiledOrEager(self._target_distributions, "the target pass")
+        return self._compiled_target or self._target_distributions
 
     def _loss_function(self):
         """``_losses``, compiled with its backward when ``compile_update`` (built at the first update)."""
@@ -480,19 +470,8 @@ class MOMPO(OffPolicyAlgorithm):
             if self.compile_update and self._learned_index.numel():
                 warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=3)
             elif self.compile_update:
-                try:
-                    self._compiled_losses = th.compile(self._losses, dynamic=False)
-                except Exception as err:  # pragma: no cover - depends on the toolchain
-                    warnings.warn(f"torch.compile unavailable ({err}); the update runs eager", stacklevel=3)
-        return self._call_compiled_losses if self._compiled_losses else self._losses
-
-    def _call_compiled_losses(self, *args) -> tuple[th.Tensor, th.Tensor]:
-        try:
-            return self._compiled_losses(*args)
-        except Exception as err:  # compilation problems show up at the first call
-            warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); the update runs eager", stacklevel=2)
-            self._compiled_losses = False
-            return self._losses(*args)
+                self._compiled_losses = runtime.CompiledOrEager(self._losses, "the update")
+        return self._compiled_losses or self._losses
 
     def _losses(
         self, observations, actions, next_observations, target_probs, q_values, sampled, mean_old, stddev_old

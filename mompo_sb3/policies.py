@@ -7,7 +7,6 @@ space's bounds (SB3's convention for its replay buffer). ``predict`` returns env
 from __future__ import annotations
 
 import copy
-import warnings
 from typing import Any
 
 import torch as th
@@ -19,6 +18,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from mompo_sb3.losses import inverse_softplus_dual, softplus_dual
+from mompo_sb3.runtime import CompiledOrEager
 
 DEFAULT_POLICY_ARCH = (256, 256, 256)
 DEFAULT_CRITIC_ARCH = (512, 512, 256)
@@ -142,12 +142,9 @@ class LowPrecisionCritic:
     def __init__(self, critic: DistributionalCritic, dtype: th.dtype = th.bfloat16, compile: bool = False) -> None:
         self.critic, self.dtype = critic, dtype
         self.weights: list[tuple[th.Tensor, th.Tensor]] = []
-        self._forward = _mixed_precision_forward
-        if compile:
-            try:
-                self._forward = th.compile(_mixed_precision_forward, dynamic=False)
-            except Exception as err:  # pragma: no cover - depends on the toolchain
-                warnings.warn(f"torch.compile unavailable ({err}); using eager mixed precision")
+        self._forward = (
+            CompiledOrEager(_mixed_precision_forward, "the bf16 target critic") if compile else _mixed_precision_forward
+        )
         self.refresh()
 
     def refresh(self) -> None:
@@ -179,17 +176,8 @@ class LowPrecisionCritic:
 
     def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """features [B, F], actions [N, B, D] -> logits [N, B, H, A]."""
-        n_samples, batch = actions.shape[0], actions.shape[1]
-        args = (features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
-        try:
-            out = self._forward(*args)
-        except Exception as err:  # pragma: no cover - compilation problems show up at the first call
-            if self._forward is _mixed_precision_forward:
-                raise
-            warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); using eager mixed precision")
-            self._forward = _mixed_precision_forward
-            out = self._forward(*args)
-        return out.view(n_samples, batch, self.critic.n_heads, self.critic.n_atoms)
+        out = self._forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
+        return out.view(actions.shape[0], actions.shape[1], self.critic.n_heads, self.critic.n_atoms)
 
 
 class Duals(nn.Module):

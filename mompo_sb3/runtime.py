@@ -1,4 +1,5 @@
-"""Process-level settings that make CPU training fast: the C allocator.
+"""Runtime helpers for fast CPU training: the C allocator's settings, and compiled functions
+with an eager fallback.
 
 PyTorch's CPU allocator has no cache: every intermediate tensor is a ``malloc`` and a
 ``free``. glibc serves allocations above its mmap threshold (128 KiB at start, raised
@@ -16,6 +17,10 @@ import ctypes
 import ctypes.util
 import functools
 import sys
+import warnings
+from collections.abc import Callable
+
+import torch as th
 
 # mallopt(3) parameters (glibc's malloc.h).
 _M_TRIM_THRESHOLD = -1
@@ -46,3 +51,32 @@ def tune_allocator() -> bool:
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+
+
+class CompiledOrEager:
+    """``fn`` compiled with ``torch.compile`` (static shapes), falling back to ``fn`` itself, with
+    one warning, if compilation is unavailable or the compiled call fails (compilation happens
+    at the first call). Errors of ``fn`` itself still surface: the eager retry raises them.
+    """
+
+    def __init__(self, fn: Callable, what: str) -> None:
+        self.fn, self.what = fn, what
+        self.compiled: Callable | None = None
+        try:
+            self.compiled = th.compile(fn, dynamic=False)
+        except Exception as err:  # pragma: no cover - depends on the toolchain
+            warnings.warn(f"torch.compile unavailable ({err}); {what} runs eager", stacklevel=2)
+
+    @property
+    def active(self) -> bool:
+        """True while the compiled version is in use."""
+        return self.compiled is not None
+
+    def __call__(self, *args):
+        if self.compiled is not None:
+            try:
+                return self.compiled(*args)
+            except Exception as err:
+                warnings.warn(f"torch.compile failed ({type(err).__name__}: {err}); {self.what} runs eager", stacklevel=2)
+                self.compiled = None
+        return self.fn(*args)

@@ -84,17 +84,17 @@ def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
         model.learn(80)  # 30 updates, 3 target updates
-    assert model._compiled_losses and model._compiled_target  # still compiled, no fallback
+    assert model._compiled_losses.active and model._compiled_target.active  # still compiled, no fallback
     # On one batch, the compiled graphs give the eager values and gradients (fused kernels only reorder sums).
     data = model.replay_buffer.sample(32)
     gamma_n = model.gamma * (1.0 - data.dones.squeeze(-1))
     inputs = (data.next_observations, data.rewards, gamma_n, th.randn(8, 32, 1))
-    for fast, slow in zip(model._compiled_target(*inputs), model._target_distributions(*inputs), strict=True):
+    for fast, slow in zip(model._compiled_target.compiled(*inputs), model._target_distributions(*inputs), strict=True):
         assert th.allclose(fast, slow, rtol=rtol, atol=rtol * 1e-2)
     sampled, mean_old, stddev_old, target_probs, q_values = model._target_pass(data)
     args = (data.observations, data.actions, data.next_observations, target_probs, q_values, sampled, mean_old,
             stddev_old)  # fmt: skip
-    fast_losses, fast_stats = model._compiled_losses(*args)
+    fast_losses, fast_stats = model._compiled_losses.compiled(*args)
     slow_losses, slow_stats = model._losses(*args)
     assert th.allclose(fast_losses, slow_losses, rtol=rtol, atol=1e-6)
     assert th.allclose(fast_stats, slow_stats, rtol=rtol, atol=1e-6)
@@ -107,7 +107,7 @@ def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path
     with th._dynamo.config.patch(error_on_recompile=True), warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         model.learn(30, reset_num_timesteps=False)
-    assert model._compiled_losses and model._compiled_target
+    assert model._compiled_losses.active and model._compiled_target.active
     model.save(tmp_path / "compiled")
     loaded = MOMPO.load(tmp_path / "compiled", env=model.get_env())
     assert loaded.compile_update and loaded._compiled_losses is None  # rebuilt at its first update
@@ -124,3 +124,26 @@ def test_set_training_mode_follows_predict_and_train():
     assert not model.policy.training and not any(m.training for m in model.policy.actor.modules())
     model.train(gradient_steps=1, batch_size=16)
     assert model.policy.training and all(m.training for m in model.policy.critic.modules())
+
+
+@pytest.mark.parametrize("dict_obs", [True, False], ids=["dict-obs", "box-obs+teacher"])
+def test_compiled_update_with_dict_observations_or_a_teacher(tmp_path, dict_obs):
+    import gymnasium as gym
+
+    import mompo_envs  # noqa: F401
+    from mompo_sb3.teachers import Teacher
+
+    env = gym.make("mompo/point_mass-origin-v0", flat_observation=not dict_obs)
+    policy = "MultiInputPolicy" if dict_obs else "MlpPolicy"
+    teachers = []
+    if not dict_obs:  # teachers read Box observations
+        MOMPO(policy, env, seed=1, **SMALL).save(tmp_path / "teacher")
+        teachers = [Teacher.load(tmp_path / "teacher.zip")]
+    model = MOMPO(policy, env, n_steps=1, seed=0, compile_update=True, bf16_target=True, teachers=teachers, **SMALL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
+        model.learn(120)
+    assert model._compiled_losses.active and model._compiled_target.active
+    assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
+    if teachers:
+        assert np.isfinite(model.logger.name_to_value["train/teacher_0/kl_q_rel"])
