@@ -9,24 +9,11 @@ import warnings
 import numpy as np
 import pytest
 import torch as th
+from helpers import SMALL
 
 from mompo_sb3 import MOMPO
 from mompo_sb3.losses import categorical_l2_project
 from mompo_sb3.runtime import tune_allocator
-
-SMALL = dict(
-    policy_kwargs=dict(net_arch=dict(pi=[32, 32], qf=[64, 64])),
-    learning_starts=50,
-    batch_size=32,
-    buffer_size=5000,
-    train_freq=1,
-    n_action_samples=8,
-    target_update_period=10,
-)
-
-
-def params_of(model):
-    return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
 
 
 def test_tune_allocator_is_applied_once_on_glibc():

@@ -7,34 +7,12 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
+from helpers import SMALL, params_of, same_params, small_model
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from mompo_sb3 import MOMPO, NonFiniteError, ValueObjective
-
-SMALL = dict(
-    policy_kwargs=dict(net_arch=dict(pi=[32, 32], qf=[32, 32])),
-    learning_starts=50,
-    batch_size=32,
-    buffer_size=5000,
-    train_freq=1,
-    n_action_samples=8,
-    target_update_period=10,
-)
-
-
-def small_model(env="Pendulum-v1", **kwargs):
-    config = {**SMALL, **kwargs}
-    return MOMPO("MlpPolicy", env, **config)
-
-
-def params_of(model):
-    return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
-
-
-def same_params(a, b):
-    return all(th.equal(a[k], b[k]) for k in a)
 
 
 # ------------------------------------------------------------------ usage

@@ -1,0 +1,30 @@
+"""Shared test helpers: a small, fast MOMPO configuration and parameter snapshots."""
+
+from __future__ import annotations
+
+import torch as th
+
+from mompo_sb3 import MOMPO
+
+SMALL = dict(
+    policy_kwargs=dict(net_arch=dict(pi=[32, 32], qf=[32, 32])),
+    learning_starts=50,
+    batch_size=32,
+    buffer_size=5000,
+    train_freq=1,
+    n_action_samples=8,
+    target_update_period=10,
+)
+
+
+def small_model(env="Pendulum-v1", **kwargs):
+    config = {**SMALL, **kwargs}
+    return MOMPO("MlpPolicy", env, **config)
+
+
+def params_of(model):
+    return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
+
+
+def same_params(a, b):
+    return all(th.equal(a[k], b[k]) for k in a)
