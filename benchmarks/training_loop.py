@@ -1,12 +1,14 @@
 """Full training-loop speed of MOMPO on mompo/humanoid-stand-v0 at the paper's settings.
 
 Paper settings: batch 256, N = 20, policy (256, 256, 256), critic (512, 512, 256), 51 atoms,
-one gradient step per 8 environment transitions (samples per insert 32). Reports env
-steps/s of ``model.learn`` after the replay warm-up (``learning_starts``), for fp32, the bf16
-(compiled) target pass, and bf16 target pass + bf16 online critic, with ``--n-envs`` environments in a DummyVecEnv
-(``train_freq`` = 8 / n_envs vector steps, so still 8 transitions per update).
+n-step 5, one gradient step per 8 environment transitions (samples per insert 32). Reports
+env steps/s of ``model.learn`` after the warm-up (``learning_starts`` and compilation), with
+``--n-envs`` environments in a DummyVecEnv (``train_freq`` = 8 / n_envs vector steps, so
+still 8 transitions per update). Variants: ``fp32`` (the defaults), ``bf16-target``
+(``bf16_target=True``), ``bf16-all`` (+ ``bf16_critic=True``), ``bf16-all-compiled``
+(+ ``compile_update=True``).
 
-    python benchmarks/training_loop.py --steps 6000 --n-envs 1 4
+    python benchmarks/training_loop.py --steps 8000 --n-envs 1 4
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=2000, help="untimed steps (replay warm-up, compilation)")
     parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 4])
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=["fp32", "bf16-target", "bf16-all-compiled"])
     parser.add_argument("--target", type=float, default=400.0, help="target env steps/s")
     args = parser.parse_args()
     th.set_num_threads(args.threads)

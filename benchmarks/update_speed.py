@@ -7,7 +7,7 @@ with the policy's architecture, as the teacher objectives of the paper). SAC: it
 (two critics, automatic entropy). Both sample from a replay buffer filled with random
 transitions; rounds alternate between the two and the median time per update is reported.
 
-    python benchmarks/update_speed.py                  # fp32, bf16 target pass, bf16 target + critic
+    python benchmarks/update_speed.py                  # fp32, bf16 target, + bf16 critic, + compiled update
     python benchmarks/update_speed.py --rounds 9 --updates 20 --variants bf16-all --verbose
 """
 
@@ -102,7 +102,7 @@ def main() -> None:
         "bf16-all": dict(bf16_target=True, compile_target=True, bf16_critic=True),
         "bf16-all-compiled": dict(bf16_target=True, compile_target=True, bf16_critic=True, compile_update=True),
     }
-    names = args.variants or ["fp32", "bf16-target", "bf16-all"]
+    names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings)
     if unknown:
         parser.error(f"unknown variants {sorted(unknown)}; choose from {sorted(settings)}")
