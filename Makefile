@@ -34,6 +34,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/env_throughput.py
 	$(PY) benchmarks/update_speed.py
+	$(PY) benchmarks/training_loop.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

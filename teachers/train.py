@@ -1,7 +1,7 @@
 """Train a teacher policy with MOMPO, evaluate it and save it.
 
     python -m mompo_teachers.train point_mass-line-x --steps 100000 --seed 0
-    python -m mompo_teachers.train humanoid-stand --steps 3000000 --seed 0 --bf16 &   # hours
+    python -m mompo_teachers.train humanoid-stand --steps 3000000 --seed 0 --fast &   # hours
 
 TASK is a suite id without the ``mompo/`` prefix and ``-v0`` suffix. Writes
 ``runs/TASK-sSEED/`` (progress.csv, evaluations, checkpoints with replay buffer for
@@ -101,6 +101,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--bf16", action="store_true", help="bf16 target-critic pass (compiled)")
     parser.add_argument(
+        "--fast",
+        action="store_true",
+        help="bf16 target pass and online critic, compiled update (also switched on for a --resume'd model)",
+    )
+    parser.add_argument(
         "--net-arch",
         choices=["paper", "small"],
         default="paper",
@@ -149,6 +154,8 @@ def main(argv: list[str] | None = None) -> dict:
             hyper["policy_kwargs"] = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
         model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile_target=args.bf16,
                       train_freq=args.train_freq, **hyper)  # fmt: skip
+    if args.fast:  # runtime options only (built lazily at the next update), so a resumed model takes them too
+        model.bf16_target = model.compile_target = model.bf16_critic = model.compile_update = True
     if not args.export_only:  # (an export must not overwrite the run's progress.csv, nor a resumed run)
         log_dir = run_dir / f"resumed_at_{model.num_timesteps}" if args.resume and checkpoints else run_dir
         model.set_logger(configure(str(log_dir), ["csv", "stdout"] if sys.stdout.isatty() else ["csv"]))
@@ -198,7 +205,9 @@ def main(argv: list[str] | None = None) -> dict:
         "all_evaluations": results,
         "wall_clock_s": round(elapsed, 1),
         "threads": args.threads,
-        "bf16_target": args.bf16,
+        "bf16_target": bool(model.bf16_target),
+        "bf16_critic": bool(getattr(model, "bf16_critic", False)),
+        "compile_update": bool(getattr(model, "compile_update", False)),
         "net_arch": args.net_arch,
         "train_freq": args.train_freq,
     }
