@@ -134,3 +134,15 @@ def test_compiled_update_with_dict_observations_or_a_teacher(tmp_path, dict_obs)
     assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
     if teachers:
         assert np.isfinite(model.logger.name_to_value["train/teacher_0/kl_q_rel"])
+
+
+def test_compiled_update_with_learned_bounds_warns_and_runs_eager(tmp_path):
+    from mompo_sb3.teachers import Teacher
+
+    MOMPO("MlpPolicy", "Pendulum-v1", seed=1, **SMALL).save(tmp_path / "teacher")
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile_update=True, teacher_epsilon="learned",
+                  teachers=[Teacher.load(tmp_path / "teacher.zip")], **SMALL)  # fmt: skip
+    with pytest.warns(UserWarning, match="learned-epsilon E-step .* runs eager"):
+        model.learn(70)
+    assert model._compiled_losses is False and model._compiled_target.active  # the target pass still compiles
+    assert np.isfinite(model.logger.name_to_value["train/teacher_0/epsilon"])
