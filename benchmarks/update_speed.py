@@ -5,7 +5,9 @@ and critic (512, 512, 256) for both. MOMPO: N = 20 action samples, 51 atoms, the
 objective plus two value objectives (the action penalty and a frozen Gaussian "teacher"
 with the policy's architecture, as the teacher objectives of the paper). SAC: its defaults
 (two critics, automatic entropy). Both sample from a replay buffer filled with random
-transitions; rounds alternate between the two and the median time per update is reported.
+transitions. Each MOMPO round is paired with a SAC round just before it; the ratio reported is
+the median of the paired ratios (with their range), the times the medians of the rounds.
+``--allocator default`` leaves glibc's malloc settings alone (for SAC and MOMPO).
 
     python benchmarks/update_speed.py                  # fp32, bf16 target, + bf16 critic, + compiled update
     python benchmarks/update_speed.py --rounds 9 --updates 20 --variants bf16-all --verbose
