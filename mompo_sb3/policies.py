@@ -169,15 +169,15 @@ class LowPrecisionCritic:
             self.weights = weights
         self.norm = self.critic.torso[1]
 
-    def evaluate(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """The uncompiled evaluation, for callers that compile it as part of a larger graph."""
-        out = _mixed_precision_forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
+    def evaluate(self, features: th.Tensor, actions: th.Tensor, forward=_mixed_precision_forward) -> th.Tensor:
+        """features [B, F], actions [N, B, D] -> logits [N, B, H, A], uncompiled (for callers that
+        compile it as part of a larger graph)."""
+        out = forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
         return out.view(actions.shape[0], actions.shape[1], self.critic.n_heads, self.critic.n_atoms)
 
     def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """features [B, F], actions [N, B, D] -> logits [N, B, H, A]."""
-        out = self._forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
-        return out.view(actions.shape[0], actions.shape[1], self.critic.n_heads, self.critic.n_atoms)
+        """features [B, F], actions [N, B, D] -> logits [N, B, H, A] (compiled if asked for)."""
+        return self.evaluate(features, actions, self._forward)
 
 
 class Duals(nn.Module):

@@ -112,6 +112,7 @@ def main(argv: list[str] | None = None) -> dict:
         help="paper: policy (256,256,256), critic (512,512,256); small: (64,64) and (128,128)",
     )
     parser.add_argument("--train-freq", type=int, default=8, help="env steps per gradient step (paper: 8)")
+    parser.add_argument("--v-max", type=float, default=None, help="top of the critic support (default 100 = 1 / (1 - gamma))")
     parser.add_argument(
         "--export-only",
         action="store_true",
@@ -150,6 +151,8 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"resumed from {latest} at {model.num_timesteps} steps")
     else:
         hyper = default_hyperparameters(args.task)
+        if args.v_max is not None:
+            hyper["v_max"] = args.v_max
         if args.net_arch == "small":
             hyper["policy_kwargs"] = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
         model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile_target=args.bf16,
@@ -210,6 +213,7 @@ def main(argv: list[str] | None = None) -> dict:
         "compile_update": bool(getattr(model, "compile_update", False)),
         "net_arch": args.net_arch,
         "train_freq": args.train_freq,
+        "v_max": float(model.v_max),
     }
     (args.out / f"{args.task}.json").write_text(json.dumps(record, indent=2) + "\n")
     print(json.dumps(record, indent=2))
