@@ -21,20 +21,14 @@ import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from mompo_sb3 import MOMPO
-
-VARIANTS = {
-    "fp32": dict(bf16_target=False),
-    "bf16-target": dict(bf16_target=True),
-    "bf16-all": dict(bf16_target=True, bf16_critic=True),
-    "bf16-all-compiled": dict(bf16_target=True, bf16_critic=True, compile_update=True),
-}
+from mompo_sb3.runtime import SPEED_VARIANTS
 
 
 def run(seed: int, steps: int, variant: str) -> tuple[float, float]:
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=seed, learning_starts=1000, train_freq=1, n_steps=1, v_min=-1500.0,
         v_max=0.0, learning_rate=3e-4, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[256, 256])),
-        **VARIANTS[variant],
+        **SPEED_VARIANTS[variant],
     )  # fmt: skip
     start = time.time()
     model.learn(steps)
@@ -48,7 +42,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=6000)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    parser.add_argument("--variants", nargs="+", choices=list(SPEED_VARIANTS), default=list(SPEED_VARIANTS))
     parser.add_argument("--out", type=Path, default=Path("docs/results/bf16_learning.csv"))
     args = parser.parse_args()
     th.set_num_threads(args.threads)

@@ -22,6 +22,7 @@ from stable_baselines3.common.env_util import make_vec_env
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO
+from mompo_sb3.runtime import SPEED_VARIANTS
 
 
 class Timer(BaseCallback):
@@ -37,18 +38,10 @@ class Timer(BaseCallback):
         return True
 
 
-VARIANTS = {
-    "fp32": dict(bf16_target=False),
-    "bf16-target": dict(bf16_target=True, compile_target=True),
-    "bf16-all": dict(bf16_target=True, compile_target=True, bf16_critic=True),
-    "bf16-all-compiled": dict(bf16_target=True, compile_target=True, bf16_critic=True, compile_update=True),
-}
-
-
 def measure(n_envs: int, steps: int, variant: str, warmup: int) -> float:
     env = make_vec_env("mompo/humanoid-stand-v0", n_envs=n_envs, seed=0)
     model = MOMPO("MlpPolicy", env, seed=0, learning_starts=1000, train_freq=max(8 // n_envs, 1), n_steps=5,
-                  v_min=0.0, v_max=100.0, **VARIANTS[variant])  # fmt: skip
+                  v_min=0.0, v_max=100.0, **SPEED_VARIANTS[variant])  # fmt: skip
     timer = Timer(warmup)
     model.learn(warmup + steps, callback=timer)
     return (model.num_timesteps - timer.start_steps) / (time.perf_counter() - timer.start)
@@ -60,7 +53,9 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=2000, help="untimed steps (replay warm-up, compilation)")
     parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 4])
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=["fp32", "bf16-target", "bf16-all-compiled"])
+    parser.add_argument(
+        "--variants", nargs="+", choices=list(SPEED_VARIANTS), default=["fp32", "bf16-target", "bf16-all-compiled"]
+    )
     parser.add_argument("--target", type=float, default=400.0, help="target env steps/s")
     args = parser.parse_args()
     th.set_num_threads(args.threads)

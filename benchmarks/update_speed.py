@@ -28,7 +28,7 @@ from stable_baselines3 import SAC
 from mompo_sb3 import MOMPO, ValueObjective
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
-from mompo_sb3.runtime import tune_allocator
+from mompo_sb3.runtime import SPEED_VARIANTS, tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
 
@@ -97,13 +97,7 @@ def main() -> None:
     env = ShapeEnv()
     net_arch = dict(pi=[256, 256, 256], qf=[512, 512, 256])
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
-    settings = {
-        "fp32": dict(bf16_target=False),
-        "bf16-target-eager": dict(bf16_target=True, compile_target=False),
-        "bf16-target": dict(bf16_target=True, compile_target=True),
-        "bf16-all": dict(bf16_target=True, compile_target=True, bf16_critic=True),
-        "bf16-all-compiled": dict(bf16_target=True, compile_target=True, bf16_critic=True, compile_update=True),
-    }
+    settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16_target=True, compile_target=False)}
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings)
     if unknown:

@@ -29,9 +29,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO
+from mompo_sb3.runtime import FAST_OPTIONS
 
 SMALL_NETS = dict(net_arch=dict(pi=[256, 256], qf=[256, 256]))
-FAST = dict(bf16_target=True, bf16_critic=True, compile_update=True)
 
 
 def make_env(task: str) -> gym.Env:
@@ -100,7 +100,7 @@ def main() -> None:
         kwargs = dict(epsilon=None, vector_reward_epsilons=[0.1, 0.1], vector_reward_names=["forward", "jump"],
                       v_min=-50.0, v_max=400.0)  # fmt: skip
     model = MOMPO("MlpPolicy", make_env(args.task), seed=args.seed, train_freq=1, learning_starts=5000,
-                  policy_kwargs=SMALL_NETS, learning_rate=3e-4, **kwargs, **(FAST if args.fast else {}))  # fmt: skip
+                  policy_kwargs=SMALL_NETS, learning_rate=3e-4, **kwargs, **(FAST_OPTIONS if args.fast else {}))  # fmt: skip
     rows: list = []
     if args.plot_only:
         with open(out / "curve.csv") as f:

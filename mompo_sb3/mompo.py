@@ -336,8 +336,7 @@ class MOMPO(OffPolicyAlgorithm):
         for objective in self.value_objectives:
             objective.to(self.device)
         self._low_precision_target = None  # built at the first update (after any load)
-        self._compiled_losses = None  # built at the first update
-        self._compiled_target = None  # built at the first update
+        self._compiled_target = self._compiled_losses = None  # built at the first update
 
     def _create_aliases(self) -> None:
         self.actor = self.policy.actor
@@ -382,14 +381,16 @@ class MOMPO(OffPolicyAlgorithm):
     def _low_precision_critic(self) -> LowPrecisionCritic:
         """The bf16 snapshot of the target critic, built at the first update (after any load)."""
         if self._low_precision_target is None:
-            self._low_precision_target = LowPrecisionCritic(self.critic_target, th.bfloat16, compile=self.compile_target)
+            # Compiled on its own unless compile_update traces it into the whole target pass.
+            compile = self.compile_target and not self.compile_update
+            self._low_precision_target = LowPrecisionCritic(self.critic_target, th.bfloat16, compile=compile)
         return self._low_precision_target
 
     def _gradient_step(self, data: ReplayBufferSamples) -> th.Tensor:
         """One MO-MPO update; returns the stats vector (see ``_stat_names``)."""
         policy = self.policy
         sampled, mean_old, stddev_old, target_probs, q_values = self._target_pass(data)
-        losses, stats = self._loss_function()(
+        losses, stats = self._update_functions()[1](
             data.observations, data.actions, data.next_observations, target_probs, q_values, sampled, mean_old,
             stddev_old,
         )  # fmt: skip
@@ -426,7 +427,8 @@ class MOMPO(OffPolicyAlgorithm):
         rewards = data.rewards.index_select(1, self._reward_columns)  # [B, H]
         batch, action_dim = data.actions.shape
         noise = th.randn((self.n_action_samples, batch, action_dim), device=data.actions.device)  # [N, B, D]
-        sampled, mean_old, stddev_old, target_probs, q_reward = self._target_function()(
+        target_distributions, _ = self._update_functions()
+        sampled, mean_old, stddev_old, target_probs, q_reward = target_distributions(
             data.next_observations, rewards, discounts, noise
         )
         q_values = [q_reward]  # [H, N, B]
@@ -441,9 +443,7 @@ class MOMPO(OffPolicyAlgorithm):
         mean_old, stddev_old = policy.distribution(next_observations, target=True)  # [B, D]
         sampled = mean_old + stddev_old * noise  # [N, B, D]
         features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
-        if self.bf16_target and self._compiled_target:
-            logits = self._low_precision_critic().evaluate(features, sampled)  # traced into the compiled graph
-        elif self.bf16_target:
+        if self.bf16_target:
             logits = self._low_precision_critic()(features, sampled)  # [N, B, H, A]
         else:
             logits = self.critic_target(features.expand(noise.shape[0], *features.shape), sampled)
@@ -453,25 +453,20 @@ class MOMPO(OffPolicyAlgorithm):
         target_probs = categorical_l2_project(bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms)
         return sampled, mean_old, stddev_old, target_probs, q_reward
 
-    def _target_function(self):
-        """``_target_distributions``, compiled when ``compile_update`` (built at the first update)."""
+    def _update_functions(self):
+        """(target pass, losses): ``torch.compile``d when ``compile_update`` (the losses with their
+        backward), built at the first update, so after any load or change of the options."""
         if self._compiled_target is None:
-            self._compiled_target = False
+            self._compiled_target = self._compiled_losses = False
             if self.compile_update:
                 if self.bf16_target:
                     self._low_precision_critic()  # the snapshot exists before tracing
                 self._compiled_target = runtime.CompiledOrEager(self._target_distributions, "the target pass")
-        return self._compiled_target or self._target_distributions
-
-    def _loss_function(self):
-        """``_losses``, compiled with its backward when ``compile_update`` (built at the first update)."""
-        if self._compiled_losses is None:
-            self._compiled_losses = False
-            if self.compile_update and self._learned_index.numel():
-                warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=3)
-            elif self.compile_update:
-                self._compiled_losses = runtime.CompiledOrEager(self._losses, "the update")
-        return self._compiled_losses or self._losses
+                if self._learned_index.numel():
+                    warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
+                else:
+                    self._compiled_losses = runtime.CompiledOrEager(self._losses, "the update")
+        return self._compiled_target or self._target_distributions, self._compiled_losses or self._losses
 
     def _losses(
         self, observations, actions, next_observations, target_probs, q_values, sampled, mean_old, stddev_old

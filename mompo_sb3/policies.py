@@ -160,24 +160,17 @@ class LowPrecisionCritic:
         ]
         weights += [(m.weight.detach().t().contiguous().to(self.dtype), m.bias.detach().float().clone())
                     for m in linears[1:]]  # fmt: skip
-        current = [t for pair in self.weights for t in pair]
-        fresh = [t for pair in weights for t in pair]
-        if len(current) == len(fresh) and all(old.shape == new.shape for old, new in zip(current, fresh, strict=True)):
+        if not self.weights:
+            self.weights = weights
+        for current, fresh in zip(self.weights, weights, strict=True):
             for old, new in zip(current, fresh, strict=True):
                 old.copy_(new)
-        else:
-            self.weights = weights
         self.norm = self.critic.torso[1]
 
-    def evaluate(self, features: th.Tensor, actions: th.Tensor, forward=_mixed_precision_forward) -> th.Tensor:
-        """features [B, F], actions [N, B, D] -> logits [N, B, H, A], uncompiled (for callers that
-        compile it as part of a larger graph)."""
-        out = forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
-        return out.view(actions.shape[0], actions.shape[1], self.critic.n_heads, self.critic.n_atoms)
-
     def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """features [B, F], actions [N, B, D] -> logits [N, B, H, A] (compiled if asked for)."""
-        return self.evaluate(features, actions, self._forward)
+        """features [B, F], actions [N, B, D] -> logits [N, B, H, A]."""
+        out = self._forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
+        return out.view(actions.shape[0], actions.shape[1], self.critic.n_heads, self.critic.n_atoms)
 
 
 class Duals(nn.Module):

@@ -26,6 +26,16 @@ import torch as th
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 
+#: The three speed options of :class:`~mompo_sb3.MOMPO` together (docs/benchmarks.md).
+FAST_OPTIONS = {"bf16_target": True, "bf16_critic": True, "compile_update": True}
+#: Named steps from the paper's fp32 update to FAST_OPTIONS, as the benchmarks compare them.
+SPEED_VARIANTS = {
+    "fp32": {},
+    "bf16-target": {"bf16_target": True},
+    "bf16-all": {"bf16_target": True, "bf16_critic": True},
+    "bf16-all-compiled": FAST_OPTIONS,
+}
+
 #: Allocations up to this size come from the heap, not from fresh mmap pages (glibc's maximum).
 MMAP_THRESHOLD = 32 << 20
 #: Free memory at the top of the heap is kept up to this size instead of being returned to the OS.

@@ -27,6 +27,7 @@ from stable_baselines3.common.monitor import Monitor
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO
+from mompo_sb3.runtime import FAST_OPTIONS
 
 
 def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int) -> dict:
@@ -158,7 +159,8 @@ def main(argv: list[str] | None = None) -> dict:
         model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile_target=args.bf16,
                       train_freq=args.train_freq, **hyper)  # fmt: skip
     if args.fast:  # runtime options only (built lazily at the next update), so a resumed model takes them too
-        model.bf16_target = model.compile_target = model.bf16_critic = model.compile_update = True
+        for option, value in FAST_OPTIONS.items():
+            setattr(model, option, value)
     if not args.export_only:  # (an export must not overwrite the run's progress.csv, nor a resumed run)
         log_dir = run_dir / f"resumed_at_{model.num_timesteps}" if args.resume and checkpoints else run_dir
         model.set_logger(configure(str(log_dir), ["csv", "stdout"] if sys.stdout.isatty() else ["csv"]))
