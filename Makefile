@@ -27,9 +27,13 @@ demo: $(STAMP)
 showcase: $(STAMP)
 	$(PY) examples/showcase.py --out docs/showcase
 
-test: $(STAMP)
-	$(PY) -m ruff check .
+test: lint
 	$(PY) -m pytest -q -p no:cacheprovider
+
+lint: $(STAMP)
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
+	$(PY) -m mypy mompo_sb3 envs teachers
 
 bench: $(STAMP)
 	$(PY) benchmarks/env_throughput.py

@@ -11,6 +11,11 @@ the median of the paired ratios (with their range), the times the medians of the
 
     python benchmarks/update_speed.py                  # fp32, bf16 target, + bf16 critic, + compiled update
     python benchmarks/update_speed.py --rounds 9 --updates 20 --variants bf16-all --verbose
+    python benchmarks/update_speed.py --variants small-budget small-budget-fp32 --target-ms 12
+
+``small-budget`` is ``MOMPO.preset("small-budget", ...)`` (docs/humanoid.md): its own networks
+(state-encoding residual critic, 101 atoms on [0, 200]) with the same objectives;
+``small-budget-fp32`` the same networks without the bf16/compiled options.
 """
 
 from __future__ import annotations
@@ -88,7 +93,8 @@ def main() -> None:
                         help="tuned: mompo_sb3.runtime.tune_allocator() before anything (SAC benefits too); "
                         "default: glibc's defaults for both")  # fmt: skip
     parser.add_argument("--verbose", action="store_true", help="print every round's time")
-    parser.add_argument("--variants", nargs="+", default=None, help="MOMPO variants to time (default: all)")
+    parser.add_argument("--variants", nargs="+", default=None, help="MOMPO variants to time (default: the paper's four)")
+    parser.add_argument("--target-ms", type=float, default=None, help="also report each variant against this ms/update")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     if args.allocator == "tuned":
@@ -98,21 +104,17 @@ def main() -> None:
     net_arch = dict(pi=[256, 256, 256], qf=[512, 512, 256])
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
     settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16_target=True, compile_target=False)}
+    presets = {"small-budget": {}, "small-budget-fp32": dict(bf16_target=False, bf16_critic=False, compile_update=False)}
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
-    unknown = set(names) - set(settings)
+    unknown = set(names) - set(settings) - set(presets)
     if unknown:
-        parser.error(f"unknown variants {sorted(unknown)}; choose from {sorted(settings)}")
+        parser.error(f"unknown variants {sorted(unknown)}; choose from {sorted([*settings, *presets])}")
+    common = dict(buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
+                  tune_allocator=args.allocator == "tuned")  # fmt: skip
     variants = {
-        name: MOMPO(
-            "MlpPolicy",
-            env,
-            buffer_size=20_000,
-            value_objectives=[FrozenGaussianObjective()],
-            n_steps=1,
-            seed=0,
-            tune_allocator=args.allocator == "tuned",
-            **settings[name],
-        )  # fmt: skip
+        name: MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **common, **presets[name])
+        if name in presets
+        else MOMPO("MlpPolicy", env, **common, **settings[name])
         for name in names
     }
     for model in (sac, *variants.values()):
@@ -140,7 +142,10 @@ def main() -> None:
         ratio = statistics.median(ratios[name])
         mark = "ok" if ratio <= args.target else f"above target {args.target}x"
         spread = f"[{min(ratios[name]):.2f}, {max(ratios[name]):.2f}]"
-        print(f"{'MOMPO ' + name:<24}{1000 * statistics.median(times[name]):>10.1f}{ratio:>13.2f}x {spread:>13}  {mark}")
+        ms = 1000 * statistics.median(times[name])
+        if args.target_ms is not None:
+            mark += f"; {ms:.1f} ms {'<=' if ms <= args.target_ms else '>'} {args.target_ms:g} ms target"
+        print(f"{'MOMPO ' + name:<24}{ms:>10.1f}{ratio:>13.2f}x {spread:>13}  {mark}")
 
 
 if __name__ == "__main__":

@@ -6,6 +6,14 @@ base class keeps dm_control's ``Physics`` (model loading, rendering) and its ``T
 episode initialisation, so resets draw the same random state for the same seed), but steps
 MuJoCo directly on the raw ``MjModel``/``MjData`` with precomputed indices and computes
 rewards on Python floats. Outputs are identical to dm_control's within float64 rounding.
+
+The fast step reproduces dm_control's *legacy* step for the non-RK4 integrators (``mj_step2``,
+``mj_step`` for the remaining sub-steps, ``mj_step1``), which is what the humanoid and
+point_mass models use (Euler); a model with ``mjINT_RK4`` is refused at construction. It
+skips the dm_control ``Task`` hooks around a step: ``before_step`` (for these tasks it only
+sets the control, which the step writes directly), ``after_step`` (a no-op for them), and
+``get_observation``/``get_reward``/``get_termination``, which the subclasses reimplement and
+``tests/test_envs.py`` checks against dm_control over whole episodes.
 """
 
 from __future__ import annotations
@@ -31,9 +39,11 @@ class DmControlEnv(gym.Env, EzPickle):
     and optionally ``_terminated``.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 40}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 40}  # noqa: RUF012
     #: (name, size) of each observation field, in dm_control's order.
     observation_fields: ClassVar[tuple[tuple[str, int], ...]] = ()
+    physics: Any  # a dm_control suite Physics, made by the subclass's ``_build``
+    _task: Any  # the dm_control Task used for episode initialisation
 
     def __init__(
         self,
@@ -44,6 +54,7 @@ class DmControlEnv(gym.Env, EzPickle):
         camera_id: int | str = 0,
         flat_observation: bool = True,
         obs_dtype: Any = np.float32,
+        action_repeat: int = 1,
         **kwargs: Any,
     ) -> None:
         if kwargs:
@@ -59,6 +70,7 @@ class DmControlEnv(gym.Env, EzPickle):
             camera_id=camera_id,
             flat_observation=flat_observation,
             obs_dtype=obs_dtype,
+            action_repeat=action_repeat,
             **self._task_kwargs(),
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -75,11 +87,16 @@ class DmControlEnv(gym.Env, EzPickle):
         if dtype not in [np.dtype(d) for d in _OBS_DTYPES]:
             raise ValueError(f"obs_dtype must be np.float32 or np.float64, got {obs_dtype!r}")
 
+        if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) or action_repeat < 1:
+            raise ValueError(f"action_repeat must be an integer >= 1 (control steps per action), got {action_repeat!r}")
+
         self.render_mode = render_mode
+        self.action_repeat = int(action_repeat)
+        self._control_steps = 0  # control steps since reset (the time limit counts these with action_repeat > 1)
         self.width, self.height, self.camera_id = int(width), int(height), camera_id
         self.flat_observation = bool(flat_observation)
         self.obs_dtype = dtype
-        self._viewer = None
+        self._viewer: Any = None  # (figure, image) of render_mode="human"
         self._closed = False
 
         self._build()  # sets self.physics, self._task
@@ -88,6 +105,10 @@ class DmControlEnv(gym.Env, EzPickle):
         self._ctrl = self._data.ctrl  # a view: writing it sets the control
         # Counts of MuJoCo warnings (a view). A step that raises any count hit a PhysicsError.
         self._warnings = self.physics.data.warning.number
+        if self._model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+            raise ValueError(
+                f"{type(self).__name__}: the fast step reproduces dm_control's legacy (non-RK4) step; this model uses RK4"
+            )
         self._n_sub_steps = int(round(self.control_timestep / self._model.opt.timestep))
         nu = self._model.nu
         low = self._model.actuator_ctrlrange[:, 0].astype(np.float32)
@@ -109,7 +130,7 @@ class DmControlEnv(gym.Env, EzPickle):
                 {name: spaces.Box(-np.inf, np.inf, shape=(size,), dtype=dtype) for name, size in self.observation_fields}
             )
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_timestep}
-        self._random = None  # numpy RandomState shared with the dm_control task
+        self._random: np.random.RandomState | None = None  # shared with the dm_control task
         self._needs_reset = True
 
     # ------------------------------------------------------------------ subclass hooks
@@ -121,7 +142,7 @@ class DmControlEnv(gym.Env, EzPickle):
 
     @classmethod
     def allowed_kwargs(cls) -> set[str]:
-        return {"render_mode", "width", "height", "camera_id", "flat_observation", "obs_dtype"}
+        return {"render_mode", "width", "height", "camera_id", "flat_observation", "obs_dtype", "action_repeat"}
 
     def _build(self) -> None:
         raise NotImplementedError
@@ -162,33 +183,65 @@ class DmControlEnv(gym.Env, EzPickle):
         with self.physics.reset_context():
             self._initialize_episode()
         self._needs_reset = False
+        self._control_steps = 0
         return self._observation(), {}
 
+    @property
+    def max_control_steps(self) -> int | None:
+        """The episode's time limit in control steps: the registered ``max_episode_steps`` of the id
+        this env was made with (``gymnasium.make``; 1000 for the suite), or None for an env
+        constructed directly."""
+        spec = getattr(self, "spec", None)
+        if spec is None:
+            return None
+        if spec.max_episode_steps is not None:
+            return spec.max_episode_steps
+        registered = gym.registry.get(spec.id)
+        return None if registered is None else registered.max_episode_steps
+
     def step(self, action):
+        """One agent step: the action held for ``action_repeat`` control steps, rewards summed.
+
+        The repeat stops early at a termination or a physics error. With ``action_repeat`` > 1
+        the env truncates itself when the episode reaches ``max_control_steps`` control steps
+        (so Gymnasium's TimeLimit, which counts agent steps, never ends it first); ``info`` is
+        that of the last control step.
+        """
         if self._needs_reset:
             raise gym.error.ResetNeeded("Call reset() before step(): the episode has ended or never started.")
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self._action_shape:
             action = self._check_action_shape(action)
         np.copyto(self._ctrl, action)
-        warnings_before = self._warnings.tobytes()
         m, d = self._model, self._data
-        # dm_control's legacy step: finish the step begun by the last mj_step1, then keep
-        # position/velocity-dependent quantities up to date for the observation.
-        mujoco.mj_step2(m, d)
-        if self._n_sub_steps > 1:
-            mujoco.mj_step(m, d, self._n_sub_steps - 1)
-        mujoco.mj_step1(m, d)
-        if self._warnings.tobytes() != warnings_before:
-            return self._physics_error()
+        total, terminated, truncated = 0.0, False, False
+        limit = self.max_control_steps if self.action_repeat > 1 else None
+        for _ in range(self.action_repeat):
+            warnings_before = self._warnings.tobytes()
+            # dm_control's legacy step: finish the step begun by the last mj_step1, then keep
+            # position/velocity-dependent quantities up to date for the observation.
+            mujoco.mj_step2(m, d)
+            if self._n_sub_steps > 1:
+                mujoco.mj_step(m, d, self._n_sub_steps - 1)
+            mujoco.mj_step1(m, d)
+            self._control_steps += 1
+            if self._warnings.tobytes() != warnings_before:
+                obs, _, terminated, truncated, info = self._physics_error()
+                return obs, total, terminated, truncated, info
+            reward, info = self._reward()
+            total += reward
+            terminated = self._terminated()
+            if terminated:
+                break
+            if limit is not None and self._control_steps >= limit:
+                truncated = True
+                break
         obs = self._observation()
-        reward, info = self._reward()
-        terminated = self._terminated()
-        if terminated:
+        if terminated or truncated:
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
-        return obs, reward, terminated, False, info
+        return obs, total if self.action_repeat > 1 else reward, terminated, truncated, info
 
     def _check_action_shape(self, action: np.ndarray) -> np.ndarray:
         if action.size == self._action_shape[0] and action.ndim <= 2:

@@ -59,6 +59,7 @@ _MANUAL = """
     | ``camera_id`` | 0 | MuJoCo camera (0 and 1 track the torso; -1 is the free camera) |
     | ``flat_observation`` | True | flat Box or Dict observation |
     | ``obs_dtype`` | np.float32 | or np.float64 (exactly dm_control's values) |
+    | ``action_repeat`` | 1 | control steps each action is held for (rewards summed; the 1000-step limit counts control steps) |
 
     Margins must be finite and >= 0. Physics runs at 0.005 s with 5 sub-steps: one step is
     0.025 s, ``render_fps`` is 40, an episode is 1000 steps (25 s) when made with
@@ -68,6 +69,10 @@ _MANUAL = """
     If MuJoCo reports an invalid state (a NaN action, exploding velocities), the episode
     ends with ``terminated=True``, reward 0 and the message in ``info["physics_error"]``;
     the next ``reset()`` starts a fresh episode.
+
+    ## Version History
+    * v0: initial version (mompo-sb3 0.1.0). mompo-sb3 0.2.0 added the ``action_repeat``
+      argument; its default (1) leaves every output unchanged.
 """
 
 

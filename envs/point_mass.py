@@ -39,8 +39,13 @@ _MANUAL = """
 
     ## Arguments
     ``render_mode`` (None, ``"rgb_array"``, ``"human"``), ``width`` = 320, ``height`` = 240,
-    ``camera_id`` = 0, ``flat_observation`` = True, ``obs_dtype`` = np.float32 (or np.float64).
+    ``camera_id`` = 0, ``flat_observation`` = True, ``obs_dtype`` = np.float32 (or np.float64),
+    ``action_repeat`` = 1 (control steps per action, rewards summed; the time limit counts control steps).
     Physics step 0.02 s, one sub-step; ``render_fps`` = 50.
+
+    ## Version History
+    * v0: initial version (mompo-sb3 0.1.0). mompo-sb3 0.2.0 added the ``action_repeat``
+      argument; its default (1) leaves every output unchanged.
 """
 
 

@@ -12,7 +12,6 @@ the origin.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import time
@@ -24,7 +23,7 @@ import torch as th
 
 import mompo_envs  # noqa: F401  (registers the tasks)
 import mompo_teachers
-from mompo_sb3 import MOMPO
+from mompo_sb3 import MOMPO, cli
 
 
 @dataclasses.dataclass
@@ -38,11 +37,8 @@ class Args:
     threads: int = 2  # torch threads
 
 
-def parse_args() -> Args:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    for field in dataclasses.fields(Args):
-        parser.add_argument(f"--{field.name.replace('_', '-')}", type=type(field.default), default=field.default)
-    return Args(**vars(parser.parse_args()))
+def parse_args(argv: list[str] | None = None) -> Args:
+    return cli.parse_args(Args, __doc__, argv)
 
 
 def rollout(policy, env: gym.Env, seed: int) -> tuple[np.ndarray, float]:

@@ -13,7 +13,6 @@ Writes ``--out``/epsilons.csv, epsilons.png and summary.md.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 from pathlib import Path
@@ -26,7 +25,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 import mompo_envs  # noqa: F401
 import mompo_teachers
-from mompo_sb3 import MOMPO
+from mompo_sb3 import MOMPO, cli
 
 SMALL_NETS = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
 
@@ -37,15 +36,12 @@ class Args:
     seeds: int = 2
     epsilon_max: float = 1.0  # learned bounds lie in [0, epsilon_max]
     record_every: int = 1000  # env steps between epsilon records
-    out: Path = Path("docs/results/learned_epsilon")
+    out: Path = Path("outputs/learned_epsilon")
     threads: int = 2
 
 
-def parse_args() -> Args:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    for field in dataclasses.fields(Args):
-        parser.add_argument(f"--{field.name.replace('_', '-')}", type=type(field.default), default=field.default)
-    return Args(**vars(parser.parse_args()))
+def parse_args(argv: list[str] | None = None) -> Args:
+    return cli.parse_args(Args, __doc__, argv)
 
 
 def make_misleading_teacher(path: Path, env_id: str) -> Path:

@@ -87,7 +87,9 @@ def main() -> None:
     parser.add_argument("--eval-every", type=int, default=5000)
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument(
+        "--out", type=Path, default=Path("outputs/learning_check"), help="(copy into docs/results deliberately)"
+    )
     parser.add_argument("--fast", action="store_true", help="bf16_target, bf16_critic and compile_update")
     parser.add_argument("--plot-only", action="store_true", help="redraw curve.png/summary.md from an existing curve.csv")
     args = parser.parse_args()

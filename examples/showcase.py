@@ -8,7 +8,6 @@ when no display exists).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from pathlib import Path
 
@@ -16,11 +15,12 @@ import gymnasium as gym
 import numpy as np
 
 import mompo_envs
+from mompo_sb3 import cli
 
 
 @dataclasses.dataclass
 class Args:
-    out: Path = Path("docs/showcase")  # folder for the PNGs and GIFs
+    out: Path = Path("outputs/showcase")  # folder for the PNGs and GIFs
     frames: int = 8  # frames per contact sheet
     gif_steps: int = 120  # env steps recorded in each GIF (0: no GIF)
     width: int = 240
@@ -28,11 +28,8 @@ class Args:
     seed: int = 0
 
 
-def parse_args() -> Args:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    for field in dataclasses.fields(Args):
-        parser.add_argument(f"--{field.name.replace('_', '-')}", type=type(field.default), default=field.default)
-    return Args(**vars(parser.parse_args()))
+def parse_args(argv: list[str] | None = None) -> Args:
+    return cli.parse_args(Args, __doc__, argv)
 
 
 def record(env_id: str, args: Args) -> list[np.ndarray]:

@@ -71,9 +71,9 @@ class MultiRewardReplayBuffer(ReplayBuffer):
         next_dones = self.dones[last, env_indices] * (1.0 - self.timeouts[last, env_indices])
         self.timeouts[last_valid] = original_timeouts
         return ReplayBufferSamples(
-            observations=self.to_torch(self._normalize_obs(self.observations[batch_inds, env_indices], env)),
+            observations=self.to_torch(self._normalize_obs(self.observations[batch_inds, env_indices], env)),  # type: ignore[arg-type]
             actions=self.to_torch(self.actions[batch_inds, env_indices]),
-            next_observations=self.to_torch(self._normalize_obs(self.next_observations[last, env_indices], env)),
+            next_observations=self.to_torch(self._normalize_obs(self.next_observations[last, env_indices], env)),  # type: ignore[arg-type]
             dones=self.to_torch(next_dones[:, None].astype(np.float32)),
             rewards=self.to_torch(returns.astype(np.float32)),
             discounts=self.to_torch(discounts),

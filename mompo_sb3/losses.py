@@ -4,11 +4,11 @@ Letters, used in every shape comment:
     B  states in a batch
     N  actions sampled per state
     D  action dimensions
-    H  reward (critic) heads
+    R  reward objectives (critic heads)
     A  atoms of the categorical critic support
     K  objectives
 
-References: Abdolmaleki et al. 2020 (MO-MPO) and ``shared/MOMPO_SPEC.md`` sections 2-4.
+References: Abdolmaleki et al. 2020 (MO-MPO) and ``docs/algorithm.md`` sections 2-4.
 """
 
 from __future__ import annotations
@@ -40,7 +40,8 @@ def categorical_l2_project(
     next_probs: th.Tensor,  # [..., A] distribution over `atoms` at s'
     rewards: th.Tensor,  # [...] n-step return R
     discounts: th.Tensor,  # [...] gamma^n * (1 - done)
-    atoms: th.Tensor,  # [A] increasing, evenly spaced
+    atoms: th.Tensor,  # [A] increasing; evenly spaced unless uniform=False
+    uniform: bool = True,
 ) -> th.Tensor:  # [..., A]
     """Project the distribution of ``R + discount * Z`` back onto ``atoms`` (Cramer / L2 projection).
 
@@ -48,8 +49,11 @@ def categorical_l2_project(
     neighbouring support atoms in proportion to closeness: atom j receives
     ``p_i * max(0, 1 - |z' - z_j| / dz)``. Mass is preserved and the projected mean equals
     the mean of the clipped shifted distribution. O(A) per distribution (two scatter-adds),
-    never the [..., A, A] matrix of closeness.
+    never the [..., A, A] matrix of closeness. ``uniform=False``: any increasing support (the
+    neighbours found by ``searchsorted``; closeness relative to the local spacing).
     """
+    if not uniform:
+        return _project_nonuniform(next_probs, rewards, discounts, atoms)
     n_atoms = atoms.shape[-1]
     v_min, v_max = atoms[0], atoms[-1]
     spacing = (atoms[1] - atoms[0]).clamp_min(1e-12)  # guard a degenerate support
@@ -64,6 +68,40 @@ def categorical_l2_project(
     upper_mass = next_probs * upper_share
     projected = th.zeros_like(next_probs).scatter_add_(-1, lower_index, next_probs - upper_mass)
     return projected.scatter_add_(-1, lower_index + 1, upper_mass)
+
+
+def _project_nonuniform(next_probs: th.Tensor, rewards: th.Tensor, discounts: th.Tensor, atoms: th.Tensor) -> th.Tensor:
+    n_atoms = atoms.shape[-1]
+    shifted = (rewards.unsqueeze(-1) + discounts.unsqueeze(-1) * atoms).clamp(atoms[0], atoms[-1])  # [..., A]
+    upper = th.searchsorted(atoms, shifted.contiguous(), right=True).clamp(1, n_atoms - 1)  # first atom above z'
+    lower_index = upper - 1
+    low, high = atoms[lower_index], atoms[upper]
+    upper_share = ((shifted - low) / (high - low).clamp_min(1e-12)).clamp(max=1.0)  # NaN stays NaN
+    next_probs = next_probs.expand(*shifted.shape[:-1], n_atoms)
+    upper_mass = next_probs * upper_share
+    projected = th.zeros_like(next_probs).scatter_add_(-1, lower_index, next_probs - upper_mass)
+    return projected.scatter_add_(-1, upper, upper_mass)
+
+
+def make_atoms(v_min: float, v_max: float, n_atoms: int, spacing: str = "linear", scale: float = 0.01) -> th.Tensor:
+    """The categorical support [A]: ``linspace(v_min, v_max)``, or ``spacing="symlog"``: evenly spaced
+    in ``symlog(x) = sign(x) log(1 + |x| / scale)``, so the atoms are dense near 0 (gaps of about
+    ``scale * step`` there) and about a constant ratio apart far from it: a critic that resolves
+    small returns and large ones with the same number of atoms."""
+    if spacing == "linear":
+        return th.linspace(v_min, v_max, n_atoms)
+    if spacing != "symlog":
+        raise ValueError(f"atom spacing must be 'linear' or 'symlog', got {spacing!r}")
+    if not (scale > 0 and math.isfinite(scale)):
+        raise ValueError(f"the symlog atom scale must be a finite number > 0, got {scale!r}")
+
+    def symlog(x: float) -> float:
+        return math.copysign(math.log1p(abs(x) / scale), x)
+
+    grid = th.linspace(symlog(v_min), symlog(v_max), n_atoms, dtype=th.float64)
+    atoms = th.sign(grid) * th.expm1(grid.abs()) * scale
+    atoms[0], atoms[-1] = v_min, v_max
+    return atoms.float()
 
 
 def categorical_cross_entropy(logits: th.Tensor, target_probs: th.Tensor) -> th.Tensor:
@@ -226,7 +264,7 @@ def mstep_loss(
     epsilon_mean: float,
     epsilon_stddev: float,
 ) -> MStepResult:
-    """Weighted maximum likelihood with decoupled mean/stddev trust regions (spec section 4).
+    """Weighted maximum likelihood with decoupled mean/stddev trust regions (docs/algorithm.md, section 4).
 
     The fitted distribution is split: pi_mu = N(mu, sigma_old) gets gradient to the mean only,
     pi_sigma = N(mu_old, sigma) to the stddev only. The Lagrangian terms route with
@@ -271,6 +309,7 @@ __all__ = [
     "decoupled_kl",
     "gaussian_log_prob",
     "inverse_softplus_dual",
+    "make_atoms",
     "learned_epsilon_estep",
     "learned_epsilon_objective",
     "mstep_loss",

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar, TypeVar
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 import torch as th
@@ -17,22 +17,33 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
 from stable_baselines3.common.utils import polyak_update
 
-from mompo_sb3 import runtime
+from mompo_sb3 import runtime, update
 from mompo_sb3.buffers import MultiRewardReplayBuffer
-from mompo_sb3.losses import (
-    DUAL_PARAMETER_FLOOR,
-    categorical_cross_entropy,
-    categorical_l2_project,
-    learned_epsilon_estep,
-    learned_epsilon_objective,
-    mstep_loss,
-    temperature_dual,
-)
+from mompo_sb3.losses import DUAL_PARAMETER_FLOOR
 from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
-from mompo_sb3.policies import LowPrecisionCritic, MOMPOPolicy, MultiInputMOMPOPolicy
+from mompo_sb3.policies import (
+    AutocastCritic,
+    DistributionalCritic,
+    EncodedCritic,
+    GaussianActor,
+    LowPrecisionCritic,
+    MOMPOPolicy,
+    MultiInputMOMPOPolicy,
+    check_critic_and_duals,
+)
 from mompo_sb3.teachers import TeacherObjective, build_teacher_objectives
 
 SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
+
+
+class UpdateFunctions(NamedTuple):
+    """The update as ``MOMPO`` runs it: compiled (``compile_update``) or eager, and the eager originals."""
+
+    config: update.UpdateConfig
+    distributions: Callable[..., update.TargetPass]  # (next_obs, rewards, discounts, noise) -> TargetPass
+    losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]  # (obs, actions, next_obs, target)
+    eager_distributions: Callable[..., update.TargetPass]
+    eager_losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]
 
 
 class NonFiniteError(FloatingPointError):
@@ -125,6 +136,11 @@ class MOMPO(OffPolicyAlgorithm):
         "MultiInputPolicy": MultiInputMOMPOPolicy,
     }
     policy: MOMPOPolicy
+    actor: GaussianActor
+    critic: DistributionalCritic | EncodedCritic
+    critic_target: DistributionalCritic | EncodedCritic
+    _low_precision_target: LowPrecisionCritic | AutocastCritic | None
+    _update: UpdateFunctions | None
 
     def __init__(
         self,
@@ -259,12 +275,7 @@ class MOMPO(OffPolicyAlgorithm):
         for name, value in (("epsilon_mean", self.epsilon_mean), ("epsilon_stddev", self.epsilon_stddev)):
             if not (value > 0 and math.isfinite(value)):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if not (self.init_temperature > 0 and math.isfinite(self.init_temperature)):
-            raise ValueError(f"init_temperature must be a finite number > 0, got {self.init_temperature!r}")
-        if not (self.v_min < self.v_max):
-            raise ValueError(f"v_min must be < v_max, got v_min={self.v_min!r}, v_max={self.v_max!r}")
-        if self.n_atoms < 2:
-            raise ValueError(f"n_atoms must be >= 2, got {self.n_atoms}")
+        check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
         if any(o.learned for o in self.objectives) and not (0.0 < self.teacher_epsilon_max < math.log(self.n_action_samples)):
@@ -308,7 +319,7 @@ class MOMPO(OffPolicyAlgorithm):
             }
         for objective in self.value_objectives:
             if isinstance(objective, TeacherObjective):
-                objective.bind(self.observation_space, self.action_space)
+                objective.bind(self.observation_space, self.action_space)  # type: ignore[arg-type]  # Box, checked by SB3
         self.policy_kwargs.update(
             n_learned_epsilons=len(self._learned_indices()),
             epsilon_max=self.teacher_epsilon_max,
@@ -328,15 +339,8 @@ class MOMPO(OffPolicyAlgorithm):
         # Filled by save() and read back by load(); kept as tensors for weights_only loading.
         self.rng_state_torch = th.zeros(0, dtype=th.uint8)
         self.rng_state_numpy = th.zeros(0, dtype=th.int64)
-        self._epsilons = th.tensor([o.kl_bound for o in self.objectives], dtype=th.float32, device=self.device)
-        learned = self._learned_indices()
-        self._fixed_index = th.tensor([k for k in range(len(self.objectives)) if k not in learned], device=self.device)
-        self._learned_index = th.tensor(learned, dtype=th.long, device=self.device)
-        self._reward_columns = th.tensor([o.reward_index for o in self.reward_objectives], device=self.device)
-        for objective in self.value_objectives:
-            objective.to(self.device)
         self._low_precision_target = None  # built at the first update (after any load)
-        self._compiled_target = self._compiled_losses = None  # built at the first update
+        self._update = None  # the update's functions, built at the first update (after any load)
 
     def _create_aliases(self) -> None:
         self.actor = self.policy.actor
@@ -347,7 +351,7 @@ class MOMPO(OffPolicyAlgorithm):
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        stats = []
+        stats: list[dict[str, th.Tensor]] = []
         flushing = self.flush_denormal and th.set_flush_denormal(True)
         try:
             for _ in range(gradient_steps):
@@ -360,7 +364,7 @@ class MOMPO(OffPolicyAlgorithm):
             if flushing:
                 th.set_flush_denormal(False)
         if stats:
-            self._record(th.stack(stats).mean(dim=0).tolist())
+            self._record({name: th.stack([s[name] for s in stats]).mean(dim=0) for name in stats[0]})
 
     def _update_targets(self) -> None:
         with th.no_grad():
@@ -375,37 +379,86 @@ class MOMPO(OffPolicyAlgorithm):
 
     def set_parameters(self, *args, **kwargs) -> None:
         super().set_parameters(*args, **kwargs)
-        if getattr(self, "_low_precision_target", None) is not None:
-            self._low_precision_target.refresh()
+        snapshot = getattr(self, "_low_precision_target", None)
+        if snapshot is not None:
+            snapshot.refresh()
 
-    def _low_precision_critic(self) -> LowPrecisionCritic:
-        """The bf16 snapshot of the target critic, built at the first update (after any load)."""
+    def _low_precision_critic(self) -> LowPrecisionCritic | AutocastCritic:
+        """The bf16 evaluation of the target critic, built at the first update (after any load)."""
         if self._low_precision_target is None:
-            # Compiled on its own unless compile_update traces it into the whole target pass.
+            # Compiled on its own unless compile_update compiles it into the whole target pass.
             compile = self.compile_target and not self.compile_update
-            self._low_precision_target = LowPrecisionCritic(self.critic_target, th.bfloat16, compile=compile)
+            target = self.critic_target
+            if isinstance(target, EncodedCritic):
+                self._low_precision_target = AutocastCritic(target, th.bfloat16, compile=compile)
+            else:
+                self._low_precision_target = LowPrecisionCritic(target, th.bfloat16, compile=compile)
         return self._low_precision_target
 
-    def _gradient_step(self, data: ReplayBufferSamples) -> th.Tensor:
-        """One MO-MPO update; returns the stats vector (see ``_stat_names``)."""
+    def _update_config(self) -> update.UpdateConfig:
+        """The update's constants, from the objectives and the current options."""
+        learned = self._learned_indices()
+        device = self.device
+        return update.UpdateConfig(
+            epsilons=th.tensor([o.kl_bound for o in self.objectives], dtype=th.float32, device=device),
+            fixed_index=th.tensor([k for k in range(len(self.objectives)) if k not in learned], device=device),
+            learned_index=th.tensor(learned, dtype=th.long, device=device),
+            reward_columns=th.tensor([o.reward_index for o in self.reward_objectives], device=device),
+            n_objectives=len(self.objectives),
+            n_action_samples=self.n_action_samples,
+            epsilon_mean=self.epsilon_mean,
+            epsilon_stddev=self.epsilon_stddev,
+            bf16_critic=self.bf16_critic,
+            device_type=device.type,
+        )
+
+    def _update_functions(self) -> UpdateFunctions:
+        """The update's functions, built once at the first update (so after any load or change of the
+        options): ``torch.compile``d with ``compile_update`` (the losses with their backward)."""
+        if self._update is None:
+            policy, config = self.policy, self._update_config()
+            critic_samples = self._low_precision_critic() if self.bf16_target else self.critic_target.forward_samples
+
+            def distributions(next_observations, rewards, discounts, noise) -> update.TargetPass:
+                return update.target_distributions(policy, critic_samples, next_observations, rewards, discounts, noise)
+
+            def losses(observations, actions, next_observations, target):
+                return update.update_losses(policy, observations, actions, next_observations, target, config)
+
+            compiled_distributions = compiled_losses = None
+            if self.compile_update:
+                compiled_distributions = runtime.CompiledOrEager(distributions, "the target pass")
+                if config.has_learned_bounds:
+                    warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
+                else:
+                    compiled_losses = runtime.CompiledOrEager(losses, "the update")
+            self._update = UpdateFunctions(config, compiled_distributions or distributions, compiled_losses or losses,
+                                           distributions, losses)  # fmt: skip
+        return self._update
+
+    def _target_pass(self, data: ReplayBufferSamples) -> update.TargetPass:
+        functions = self._update_functions()
+        return update.target_pass(functions.distributions, self.value_objectives, data, functions.config, self.gamma)
+
+    def _gradient_step(self, data: ReplayBufferSamples) -> dict[str, th.Tensor]:
+        """One MO-MPO update; returns its losses and statistics by name (no gradient)."""
         policy = self.policy
-        sampled, mean_old, stddev_old, target_probs, q_values = self._target_pass(data)
-        losses, stats = self._update_functions()[1](
-            data.observations, data.actions, data.next_observations, target_probs, q_values, sampled, mean_old,
-            stddev_old,
-        )  # fmt: skip
+        functions = self._update_functions()
+        target = update.target_pass(functions.distributions, self.value_objectives, data, functions.config, self.gamma)
+        losses, stats = functions.losses(data.observations, data.actions, data.next_observations, target)
         optimizers = (self.actor.optimizer, self.critic.optimizer, policy.dual_optimizer)
         for optimizer in optimizers:
             optimizer.zero_grad(set_to_none=True)
-        losses.sum().backward()
+        stacked = losses.stacked()
+        stacked.sum().backward()
         actor_norm = th.nn.utils.clip_grad_norm_(
             self.actor.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
         )
         critic_norm = th.nn.utils.clip_grad_norm_(
             self.critic.optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True
         )
-        losses = losses.detach()
-        checks = th.cat([losses, actor_norm.reshape(1), critic_norm.reshape(1)])
+        stacked = stacked.detach()
+        checks = th.cat([stacked, actor_norm.reshape(1), critic_norm.reshape(1)])
         if not bool(th.isfinite(checks).all()):
             self._raise_non_finite(checks)
         for optimizer in optimizers:
@@ -413,130 +466,9 @@ class MOMPO(OffPolicyAlgorithm):
         with th.no_grad():
             for parameter in policy.duals.parameters():
                 parameter.clamp_(min=DUAL_PARAMETER_FLOOR)
-        return th.cat([losses, stats])
+        return {**dict(zip(update.Losses._fields, stacked, strict=True)), **stats}
 
-    @th.no_grad()
-    def _target_pass(self, data: ReplayBufferSamples) -> tuple[th.Tensor, ...]:
-        """Target-policy samples at s', the projected critic target and every objective's Q on the samples.
-
-        One set of N samples per state and one target-critic pass over the B*N pairs serve
-        both the bootstrap and the E-step (evaluated at s', as acme does).
-        """
-        gamma_n = data.discounts if data.discounts is not None else self.gamma
-        discounts = (gamma_n * (1.0 - data.dones)).squeeze(-1)  # [B]
-        rewards = data.rewards.index_select(1, self._reward_columns)  # [B, H]
-        batch, action_dim = data.actions.shape
-        noise = th.randn((self.n_action_samples, batch, action_dim), device=data.actions.device)  # [N, B, D]
-        target_distributions, _ = self._update_functions()
-        sampled, mean_old, stddev_old, target_probs, q_reward = target_distributions(
-            data.next_observations, rewards, discounts, noise
-        )
-        q_values = [q_reward]  # [H, N, B]
-        for objective in self.value_objectives:
-            q_values.append(objective.q_values(data.next_observations, sampled).unsqueeze(0))  # [1, N, B]
-        return sampled, mean_old, stddev_old, target_probs, th.cat(q_values, dim=0)  # q_values [K, N, B]
-
-    def _target_distributions(self, next_observations, rewards, discounts, noise) -> tuple[th.Tensor, ...]:
-        """The target networks' part of ``_target_pass`` (compiled as one graph with ``compile_update``)."""
-        policy = self.policy
-        atoms = policy.atoms  # [A]
-        mean_old, stddev_old = policy.distribution(next_observations, target=True)  # [B, D]
-        sampled = mean_old + stddev_old * noise  # [N, B, D]
-        features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
-        if self.bf16_target:
-            logits = self._low_precision_critic()(features, sampled)  # [N, B, H, A]
-        else:
-            logits = self.critic_target(features.expand(noise.shape[0], *features.shape), sampled)
-        probs = th.softmax(logits.float(), dim=-1)  # [N, B, H, A]
-        q_reward = (probs @ atoms).permute(2, 0, 1)  # [H, N, B]
-        bootstrap = probs.mean(dim=0)  # [B, H, A]: the mixture over the N samples
-        target_probs = categorical_l2_project(bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms)
-        return sampled, mean_old, stddev_old, target_probs, q_reward
-
-    def _update_functions(self):
-        """(target pass, losses): ``torch.compile``d when ``compile_update`` (the losses with their
-        backward), built at the first update, so after any load or change of the options."""
-        if self._compiled_target is None:
-            self._compiled_target = self._compiled_losses = False
-            if self.compile_update:
-                if self.bf16_target:
-                    self._low_precision_critic()  # the snapshot exists before tracing
-                self._compiled_target = runtime.CompiledOrEager(self._target_distributions, "the target pass")
-                if self._learned_index.numel():
-                    warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
-                else:
-                    self._compiled_losses = runtime.CompiledOrEager(self._losses, "the update")
-        return self._compiled_target or self._target_distributions, self._compiled_losses or self._losses
-
-    def _losses(
-        self, observations, actions, next_observations, target_probs, q_values, sampled, mean_old, stddev_old
-    ) -> tuple[th.Tensor, th.Tensor]:
-        """The update's losses [6] (summed for one backward) and its statistics (no gradient).
-
-        Losses: critic cross-entropy, M-step policy loss, its KL penalty, the alphas' loss, the
-        temperatures' loss, the learned bounds' loss.
-        """
-        policy = self.policy
-        # Critic: cross-entropy of the online critic against the projected target.
-        critic_features = policy.extract_features(observations, policy.critic_features_extractor)
-        with th.autocast(self.device.type, dtype=th.bfloat16, enabled=self.bf16_critic):
-            critic_logits = self.critic(critic_features, actions)
-        critic_loss = categorical_cross_entropy(critic_logits.float(), target_probs)
-
-        # M-step inputs: the online policy at s' (its encoder output feeds learned epsilons).
-        actor_features = policy.extract_features(next_observations, policy.actor_features_extractor)
-        mean, stddev, hidden = self.actor.forward_with_hidden(actor_features)  # [B, D], [B, D], [B, H]
-
-        # E-step: one temperature dual per objective with a fixed bound; combined weights are the sum of the q_k.
-        temperatures = policy.duals.temperatures()  # [K]
-        if self._learned_index.numel():
-            estep = temperature_dual(
-                q_values[self._fixed_index], temperatures[self._fixed_index], self._epsilons[self._fixed_index]
-            )
-            learned = learned_epsilon_estep(q_values[self._learned_index], self.actor.epsilon_head(hidden.detach()))
-            fixed_weights = estep.weights.sum(dim=0)  # [N, B]
-            weights = fixed_weights + learned.weights.detach().sum(dim=0)  # [N, B]
-            # The bounds' learning signal: the task value of the combined improved distribution.
-            epsilon_loss = -learned_epsilon_objective(learned.weights, fixed_weights, q_values[0], len(self.objectives))
-            all_temperatures = temperatures.detach().clone()
-            all_temperatures[self._learned_index] = learned.temperatures.mean(dim=1)
-            all_kl = th.zeros_like(self._epsilons)
-            all_kl[self._fixed_index] = estep.kl
-            all_kl[self._learned_index] = learned.kl
-            bounds = self._epsilons.clone()
-            bounds[self._learned_index] = learned.epsilons.detach().mean(dim=0)
-            kl_rel = all_kl / bounds.clamp_min(1e-8)
-        else:
-            estep = temperature_dual(q_values, temperatures, self._epsilons)
-            weights = estep.weights.sum(dim=0)  # [N, B]
-            epsilon_loss = th.zeros((), device=weights.device)
-            all_temperatures, kl_rel, bounds = temperatures.detach(), estep.kl / self._epsilons, self._epsilons
-
-        # M-step: weighted maximum likelihood with decoupled trust regions.
-        alpha_mean, alpha_stddev = policy.duals.alphas()
-        mstep = mstep_loss(
-            sampled, weights, mean, stddev, mean_old, stddev_old, alpha_mean, alpha_stddev,
-            self.epsilon_mean, self.epsilon_stddev,
-        )  # fmt: skip
-        losses = th.stack([critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, estep.temperature_loss,
-                           epsilon_loss])  # fmt: skip
-        stats = th.cat(
-            [
-                mstep.kl_mean.detach().mean().reshape(1),
-                mstep.kl_stddev.detach().mean().reshape(1),
-                alpha_mean.detach().mean().reshape(1),
-                alpha_stddev.detach().mean().reshape(1),
-                stddev.detach().mean().reshape(1),
-                all_temperatures,
-                kl_rel,
-                q_values.mean(dim=(1, 2)),
-                bounds[self._learned_index],
-            ]
-        )
-        return losses, stats
-
-    _CHECK_NAMES = ("critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "epsilon_loss",
-                    "policy gradient norm", "critic gradient norm")  # fmt: skip
+    _CHECK_NAMES = (*update.Losses._fields, "policy gradient norm", "critic gradient norm")
 
     def _raise_non_finite(self, checks: th.Tensor) -> None:
         bad = [
@@ -550,20 +482,35 @@ class MOMPO(OffPolicyAlgorithm):
             "the value objectives' Q."
         )
 
-    def _stat_names(self) -> list[str]:
-        names = ["critic_loss", "policy_loss", "kl_penalty", "alpha_loss", "temperature_loss", "epsilon_loss", "kl_mean",
-                 "kl_stddev", "alpha_mean", "alpha_stddev", "policy_stddev"]  # fmt: skip
-        for field in ("temperature", "kl_q_rel", "q_mean"):
-            names += [f"{o.name}/{field}" for o in self.objectives]
-        names += [f"{self.objectives[k].name}/epsilon" for k in self._learned_indices()]
-        return names
-
-    def _record(self, values: list[float]) -> None:
+    def _record(self, stats: dict[str, th.Tensor]) -> None:
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        for name, value in zip(self._stat_names(), values, strict=True):
+        names = [o.name for o in self.objectives]
+        learned = [self.objectives[k].name for k in self._learned_indices()]
+        for name, value in update.stat_names(stats, names, learned):
             self.logger.record(f"train/{name}", value)
 
     # ------------------------------------------------------------------ SB3 plumbing
+    def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos) -> None:
+        """SB3's, then the observation statistics (``normalize_observations``) take the new observations."""
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        normalizer = self.policy.obs_normalizer
+        if normalizer is not None:
+            normalizer.update(new_obs)
+
+    @classmethod
+    def preset(cls: type[SelfMOMPO], name: str, policy: str | type[MOMPOPolicy], env: GymEnv | str,
+               env_kwargs: dict[str, Any] | None = None, **overrides: Any) -> SelfMOMPO:  # fmt: skip
+        """A MOMPO built from a named configuration (:data:`mompo_sb3.presets.PRESETS`).
+
+        ``overrides`` replace the preset's keyword arguments (``policy_kwargs`` is merged key by
+        key). If ``env`` is a suite id (``mompo/...``), it is made with the preset's env options
+        (e.g. ``action_repeat``) updated by ``env_kwargs``; otherwise ``env_kwargs`` is refused.
+        """
+        from mompo_sb3.presets import build_preset_kwargs
+
+        kwargs, env = build_preset_kwargs(name, env, env_kwargs, overrides)
+        return cls(policy, env, **kwargs)
+
     def learn(
         self: SelfMOMPO,
         total_timesteps: int,
@@ -588,13 +535,8 @@ class MOMPO(OffPolicyAlgorithm):
             "actor",
             "critic",
             "critic_target",
-            "_epsilons",
-            "_reward_columns",
-            "_fixed_index",
-            "_learned_index",
             "_low_precision_target",
-            "_compiled_losses",
-            "_compiled_target",
+            "_update",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -605,8 +547,8 @@ class MOMPO(OffPolicyAlgorithm):
         """Save as SB3 does, plus torch's and numpy's global RNG states so that a loaded model
         (with its replay buffer) continues exactly as an uninterrupted run."""
         self.rng_state_torch = th.get_rng_state()
-        kind, keys, pos, has_gauss, cached = np.random.get_state()
-        self.rng_state_numpy = th.tensor(np.concatenate([keys.astype(np.int64), [pos, has_gauss]]), dtype=th.int64)
+        kind, keys, pos, has_gauss, cached = np.random.get_state(legacy=True)
+        self.rng_state_numpy = th.tensor(np.concatenate([np.asarray(keys, dtype=np.int64), [pos, has_gauss]]), dtype=th.int64)
         self._rng_cached_gaussian = float(cached)
         super().save(path, exclude=exclude, include=include)
 

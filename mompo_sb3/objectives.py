@@ -82,7 +82,8 @@ class ValueObjective(Objective):
         return self
 
     def describe(self) -> dict[str, Any]:
-        """Plain data that rebuilds this objective (saved with the model)."""
+        """Plain data describing this objective, for logs and experiment records (saving does not use it:
+        SB3 pickles the objectives with the model)."""
         return {"class": type(self).__name__, "name": self.name, "epsilon": self.epsilon}
 
 

@@ -7,8 +7,10 @@ space's bounds (SB3's convention for its replay buffer). ``predict`` returns env
 from __future__ import annotations
 
 import copy
+import math
 from typing import Any
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
@@ -17,11 +19,23 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 from torch.nn import functional as F
 
-from mompo_sb3.losses import inverse_softplus_dual, softplus_dual
+from mompo_sb3.losses import inverse_softplus_dual, make_atoms, softplus_dual
 from mompo_sb3.runtime import CompiledOrEager
 
 DEFAULT_POLICY_ARCH = (256, 256, 256)
 DEFAULT_CRITIC_ARCH = (512, 512, 256)
+
+
+def check_critic_and_duals(v_min: float, v_max: float, n_atoms: int, init_temperature: float) -> None:
+    """The critic support and the initial temperature, validated in one place (MOMPO and its policy)."""
+    if not (v_min < v_max):
+        raise ValueError(f"v_min must be < v_max, got v_min={v_min!r}, v_max={v_max!r}")
+    if not (math.isfinite(v_min) and math.isfinite(v_max)):
+        raise ValueError(f"v_min and v_max must be finite, got v_min={v_min!r}, v_max={v_max!r}")
+    if int(n_atoms) != n_atoms or int(n_atoms) < 2:
+        raise ValueError(f"n_atoms must be an integer >= 2, got {n_atoms!r}")
+    if not (init_temperature > 0 and math.isfinite(init_temperature)):
+        raise ValueError(f"init_temperature must be a finite number > 0, got {init_temperature!r}")
 
 
 def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int]) -> nn.Sequential:
@@ -34,6 +48,149 @@ def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int]) -> nn.Seq
     return nn.Sequential(*layers)
 
 
+class ObservationNormalizer(nn.Module):
+    """Running mean and variance of the observations, applied inside the policy and the critics.
+
+    ``forward(obs) = clip((obs - mean) / sqrt(var + eps), -clip, clip)``. The statistics are
+    buffers (saved in the model's ``policy.pth``, so a teacher file carries them) and change
+    only through :meth:`update`, which MOMPO calls on each collected observation while
+    learning: evaluation and ``predict`` never move them. Until the first update it is the
+    identity (mean 0, var 1). Updates use Chan et al.'s parallel formula in float64.
+    """
+
+    mean: th.Tensor
+    var: th.Tensor
+    count: th.Tensor
+
+    def __init__(self, shape: tuple[int, ...], clip: float = 10.0, eps: float = 1e-8) -> None:
+        super().__init__()
+        if not (clip > 0):
+            raise ValueError(f"observation clip must be > 0, got {clip!r}")
+        self.shape, self.clip, self.eps = tuple(int(v) for v in shape), float(clip), float(eps)
+        self.register_buffer("mean", th.zeros(self.shape))
+        self.register_buffer("var", th.ones(self.shape))
+        self.register_buffer("count", th.zeros((), dtype=th.float64))
+        self._mean64 = np.zeros(self.shape)
+        self._var64 = np.ones(self.shape)
+
+    @th.no_grad()
+    def update(self, observations: np.ndarray) -> None:
+        """Fold a batch of observations ``[n, *shape]`` (numpy, env units) into the statistics."""
+        batch = np.asarray(observations, dtype=np.float64).reshape(-1, *self.shape)
+        if not np.isfinite(batch).all():
+            return  # a physics error's zeroed or a NaN observation must not poison the statistics
+        n, count = batch.shape[0], float(self.count)
+        if n == 0:
+            return
+        if count == 0:  # after a load: the float64 mirror starts from the saved float32 statistics
+            self._mean64, self._var64 = np.zeros(self.shape), np.zeros(self.shape)
+        elif not np.allclose(self._mean64, self.mean.cpu().numpy(), rtol=1e-5, atol=1e-6):
+            self._mean64 = self.mean.double().cpu().numpy()
+            self._var64 = self.var.double().cpu().numpy()
+        batch_mean, batch_var = batch.mean(axis=0), batch.var(axis=0)
+        total = count + n
+        delta = batch_mean - self._mean64
+        self._mean64 = self._mean64 + delta * (n / total)
+        self._var64 = (self._var64 * count + batch_var * n + delta**2 * (count * n / total)) / total
+        self.mean.copy_(th.as_tensor(self._mean64, dtype=th.float32))  # in place: compiled callers see the same tensor
+        self.var.copy_(th.as_tensor(self._var64, dtype=th.float32))
+        self.count.fill_(total)
+
+    def forward(self, obs: th.Tensor) -> th.Tensor:
+        return ((obs.float() - self.mean) * th.rsqrt(self.var + self.eps)).clamp(-self.clip, self.clip)
+
+    def _load_from_state_dict(self, state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys, error_msgs):
+        for name in ("mean", "var"):
+            value = state_dict.get(prefix + name)
+            if value is not None and tuple(value.shape) != self.shape:
+                raise ValueError(
+                    f"observation statistics {prefix + name!r} have shape {tuple(value.shape)}, but the observation "
+                    f"space has shape {self.shape}: the saved model does not match this environment"
+                )
+        super()._load_from_state_dict(state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys, error_msgs)
+        self._mean64 = self.mean.double().cpu().numpy()
+        self._var64 = self.var.double().cpu().numpy()
+
+
+class ResidualBlock(nn.Module):
+    """SimBa's block: ``x + W2 relu(W1 LayerNorm(x))`` (inverted bottleneck, ``expansion`` x wider)."""
+
+    def __init__(self, width: int, expansion: int = 4) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(width)
+        self.up = nn.Linear(width, width * expansion)
+        self.down = nn.Linear(width * expansion, width)
+        nn.init.kaiming_normal_(self.up.weight, nonlinearity="relu")
+        nn.init.zeros_(self.up.bias)
+        nn.init.xavier_uniform_(self.down.weight)
+        nn.init.zeros_(self.down.bias)
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return x + self.down(F.relu(self.up(self.norm(x))))
+
+
+class EncodedCritic(nn.Module):
+    """A categorical critic that encodes the state once and conditions a small head on each action.
+
+    ``z = LayerNorm(blocks(Linear(features)))`` (SimBa: residual LayerNorm blocks), then per
+    action ``logits = head(concat(z, clip(a, -1, 1)))`` with head Linear -> LayerNorm -> ELU,
+    (Linear -> ELU)*, Linear. :meth:`forward_samples` evaluates N actions per state with one
+    encoder pass per state (and the head's first layer split into its state part, computed
+    once, and its action part): the E-step's and the bootstrap's B x N pairs cost a head each,
+    not a whole critic each. ``initial_atom``: the atom that holds 99.9% of the initial mass
+    (the policy passes the one nearest 0, so that Q starts near 0 on any support).
+    """
+
+    optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
+
+    def __init__(self, features_dim: int, action_dim: int, head_arch, n_heads: int, n_atoms: int,
+                 encoder_width: int = 256, n_blocks: int = 2, expansion: int = 4,
+                 initial_atom: int | None = None) -> None:  # fmt: skip
+        super().__init__()
+        if not head_arch:
+            raise ValueError("the critic head needs at least one hidden layer (net_arch['qf'])")
+        if n_blocks < 0 or encoder_width < 1:
+            raise ValueError(f"critic_encoder needs width >= 1 and blocks >= 0, got {encoder_width!r}, {n_blocks!r}")
+        self.n_heads, self.n_atoms, self.features_dim = n_heads, n_atoms, features_dim
+        self.embed = nn.Linear(features_dim, encoder_width)
+        nn.init.orthogonal_(self.embed.weight)
+        nn.init.zeros_(self.embed.bias)
+        self.blocks = nn.Sequential(*[ResidualBlock(encoder_width, expansion) for _ in range(n_blocks)])
+        self.encoder_norm = nn.LayerNorm(encoder_width)
+        self.head_state = nn.Linear(encoder_width, head_arch[0])
+        self.head_action = nn.Linear(action_dim, head_arch[0], bias=False)
+        self.head_norm = nn.LayerNorm(head_arch[0])
+        layers: list[nn.Module] = []
+        for prev, size in zip(head_arch[:-1], head_arch[1:], strict=True):
+            layers += [nn.Linear(prev, size), nn.ELU()]
+        self.head_torso = nn.Sequential(*layers)
+        self.logits = nn.Linear(head_arch[-1], n_heads * n_atoms)
+        nn.init.uniform_(self.logits.weight, -1e-3, 1e-3)
+        nn.init.zeros_(self.logits.bias)
+        if initial_atom is not None:
+            # Start with 99.9% of the mass on one atom (the one nearest 0) instead of uniform: on a
+            # support [0, v_max] a uniform start means Q = v_max / 2 everywhere, which n-step
+            # bootstrapping washes out only by gamma^n per target period (~16k updates at n = 5).
+            with th.no_grad():
+                self.logits.bias.view(n_heads, n_atoms)[:, initial_atom] = math.log(999.0 * (n_atoms - 1))
+
+    def encode(self, features: th.Tensor) -> th.Tensor:  # [..., F] -> [..., W]
+        return self.encoder_norm(self.blocks(self.embed(features)))
+
+    def head(self, state_part: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """state_part = head_state(z) broadcastable against the action part -> logits [..., R, A]."""
+        hidden = F.elu(self.head_norm(state_part + self.head_action(actions.clamp(-1.0, 1.0))))
+        out = self.logits(self.head_torso(hidden))
+        return out.view(*out.shape[:-1], self.n_heads, self.n_atoms)
+
+    def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:  # [..., F], [..., D] -> [..., R, A]
+        return self.head(self.head_state(self.encode(features)), actions)
+
+    def forward_samples(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """features [B, F], actions [N, B, D] -> logits [N, B, R, A], the state encoded once."""
+        return self.head(self.head_state(self.encode(features)), actions)
+
+
 class EpsilonHead(nn.Module):
     """The paper's bottleneck (32, 16, ReLU) from the policy encoder to per-state teacher bounds.
 
@@ -43,8 +200,10 @@ class EpsilonHead(nn.Module):
     def __init__(self, hidden_dim: int, n_outputs: int, epsilon_max: float) -> None:
         super().__init__()
         self.net = nn.Sequential(nn.Linear(hidden_dim, 32), nn.ReLU(), nn.Linear(32, 16), nn.ReLU(), nn.Linear(16, n_outputs))
-        nn.init.zeros_(self.net[-1].weight)
-        nn.init.zeros_(self.net[-1].bias)  # start at epsilon_max / 2
+        last = self.net[-1]
+        assert isinstance(last, nn.Linear)
+        nn.init.zeros_(last.weight)
+        nn.init.zeros_(last.bias)  # start at epsilon_max / 2
         self.epsilon_max = float(epsilon_max)
 
     def forward(self, hidden: th.Tensor) -> th.Tensor:  # [B, n_outputs]
@@ -56,6 +215,8 @@ class GaussianActor(nn.Module):
 
     With ``n_epsilons > 0`` it also carries an :class:`EpsilonHead` (agent-chosen teacher bounds).
     """
+
+    optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
 
     def __init__(self, features_dim: int, action_dim: int, net_arch, init_std: float, min_std: float,
                  n_epsilons: int = 0, epsilon_max: float = 1.0) -> None:  # fmt: skip
@@ -71,7 +232,7 @@ class GaussianActor(nn.Module):
         self.epsilon_head = EpsilonHead(net_arch[-1], n_epsilons, epsilon_max) if n_epsilons else None
 
     def forward_with_hidden(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
-        hidden = self.encoder(features)  # [B, H]
+        hidden = self.encoder(features)  # [B, W]
         stddev = F.softplus(self.stddev_head(hidden)) * self._std_scale + self.min_std
         return self.mean_head(hidden), stddev, hidden
 
@@ -83,8 +244,10 @@ class GaussianActor(nn.Module):
 class DistributionalCritic(nn.Module):
     """Categorical critic with one head per reward objective, all in one network pass.
 
-    Input concat(features, clip(action, -1, 1)); output logits [M, H, A].
+    Input concat(features, clip(action, -1, 1)); output logits [..., R, A] (R reward heads, A atoms).
     """
+
+    optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
 
     def __init__(self, features_dim: int, action_dim: int, net_arch, n_heads: int, n_atoms: int) -> None:
         super().__init__()
@@ -98,6 +261,10 @@ class DistributionalCritic(nn.Module):
         hidden = self.torso(th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1))
         return self.logits(hidden).view(*features.shape[:-1], self.n_heads, self.n_atoms)
 
+    def forward_samples(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """features [B, F], actions [N, B, D] -> logits [N, B, R, A] (the torso runs on all B x N pairs)."""
+        return self(features.expand(actions.shape[0], *features.shape), actions)
+
 
 def _mixed_precision_forward(
     features: th.Tensor,  # [B, F] fp32, one row per state
@@ -106,7 +273,7 @@ def _mixed_precision_forward(
     norm_weight: th.Tensor,
     norm_bias: th.Tensor,
     norm_eps: float,
-) -> th.Tensor:  # [N * B, H * A] fp32
+) -> th.Tensor:  # [N * B, R * A] fp32
     """The critic's forward over N actions per state, low-precision matrix products, fp32 activations.
 
     The first layer is split: its features part is computed once per state and broadcast over
@@ -165,12 +332,38 @@ class LowPrecisionCritic:
         for current, fresh in zip(self.weights, weights, strict=True):
             for old, new in zip(current, fresh, strict=True):
                 old.copy_(new)
-        self.norm = self.critic.torso[1]
+        norm = self.critic.torso[1]
+        assert isinstance(norm, nn.LayerNorm)
+        self.norm: nn.LayerNorm = norm
 
     def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """features [B, F], actions [N, B, D] -> logits [N, B, H, A]."""
+        """features [B, F], actions [N, B, D] -> logits [N, B, R, A]."""
         out = self._forward(features, actions, self.weights, self.norm.weight, self.norm.bias, self.norm.eps)
         return out.view(actions.shape[0], actions.shape[1], self.critic.n_heads, self.critic.n_atoms)
+
+
+class AutocastCritic:
+    """Low-precision evaluation of an :class:`EncodedCritic` over N actions per state: its
+    ``forward_samples`` under bf16 autocast (optionally compiled). The same interface as
+    :class:`LowPrecisionCritic`; it reads the critic's own weights, so :meth:`refresh` has nothing to do."""
+
+    def __init__(self, critic: EncodedCritic, dtype: th.dtype = th.bfloat16, compile: bool = False) -> None:
+        self.critic, self.dtype = critic, dtype
+        self._forward = (
+            CompiledOrEager(self._autocast_forward, "the bf16 target critic") if compile else self._autocast_forward
+        )
+
+    def _autocast_forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        with th.autocast(features.device.type, dtype=self.dtype):
+            logits = self.critic.forward_samples(features, actions)
+        return logits.float()
+
+    def refresh(self) -> None:
+        """Nothing to re-cast: autocast casts the current weights at each call."""
+
+    def __call__(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """features [B, F], actions [N, B, D] -> logits [N, B, R, A]."""
+        return self._forward(features, actions)
 
 
 class Duals(nn.Module):
@@ -206,10 +399,30 @@ class MOMPOPolicy(BasePolicy):
     :param init_temperature, init_alpha_mean, init_alpha_stddev: initial dual values.
     :param per_dim_constraining: one alpha per action dimension (acme's default) or one in all.
     :param dual_learning_rate: Adam learning rate of the duals (paper: 1e-2).
+    :param normalize_observations: normalise observations with running statistics
+        (:class:`ObservationNormalizer`, shared by the actor, the critic and their targets,
+        saved in the model; Box observations only). ``obs_clip`` bounds the normalised values.
+    :param atom_spacing: ``"linear"`` (default, the paper's) or ``"symlog"``: atoms dense near 0 and
+        a constant ratio apart far from it (:func:`mompo_sb3.losses.make_atoms`, ``atom_scale`` the
+        value below which they are about linear), to resolve small returns.
+    :param critic_encoder: ``None`` (default): the paper's critic, an MLP over (state, action).
+        A dict ``{"width": 256, "blocks": 2, "expansion": 4}``: an :class:`EncodedCritic`, whose
+        state encoder (residual LayerNorm blocks) runs once per state and whose head
+        (``net_arch["qf"]``) runs once per action.
     """
 
     actor_features_extractor: BaseFeaturesExtractor
     critic_features_extractor: BaseFeaturesExtractor
+    actor: GaussianActor
+    actor_target: GaussianActor
+    critic: DistributionalCritic | EncodedCritic
+    critic_target: DistributionalCritic | EncodedCritic
+    obs_normalizer: ObservationNormalizer | None
+    duals: Duals
+    dual_optimizer: th.optim.Optimizer
+    atoms: th.Tensor
+    action_low: th.Tensor
+    action_high: th.Tensor
 
     def __init__(
         self,
@@ -231,6 +444,11 @@ class MOMPOPolicy(BasePolicy):
         dual_learning_rate: float = 1e-2,
         n_learned_epsilons: int = 0,
         epsilon_max: float = 1.0,
+        normalize_observations: bool = False,
+        obs_clip: float = 10.0,
+        atom_spacing: str = "linear",
+        atom_scale: float = 0.01,
+        critic_encoder: dict[str, int] | None = None,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
@@ -255,12 +473,7 @@ class MOMPOPolicy(BasePolicy):
         )
         if not isinstance(action_space, spaces.Box):
             raise TypeError(f"MOMPO needs a Box action space, got {action_space}")
-        if not (v_min < v_max):
-            raise ValueError(f"v_min must be < v_max, got v_min={v_min!r}, v_max={v_max!r}")
-        if int(n_atoms) < 2:
-            raise ValueError(f"n_atoms must be >= 2, got {n_atoms!r}")
-        if not (init_temperature > 0):
-            raise ValueError(f"init_temperature must be > 0, got {init_temperature!r}")
+        check_critic_and_duals(v_min, v_max, n_atoms, init_temperature)
         if not (init_std > 0 and min_std >= 0):
             raise ValueError(f"init_std must be > 0 and min_std >= 0, got {init_std!r}, {min_std!r}")
         if net_arch is None:
@@ -273,7 +486,7 @@ class MOMPOPolicy(BasePolicy):
         self.n_reward_heads, self.n_objectives, self.n_atoms = int(n_reward_heads), int(n_objectives), int(n_atoms)
         self.v_min, self.v_max = float(v_min), float(v_max)
         self.init_std, self.min_std = float(init_std), float(min_std)
-        self.dual_kwargs = dict(
+        self.dual_kwargs: dict[str, Any] = dict(
             init_temperature=float(init_temperature),
             init_alpha_mean=float(init_alpha_mean),
             init_alpha_stddev=float(init_alpha_stddev),
@@ -281,20 +494,45 @@ class MOMPOPolicy(BasePolicy):
         )
         self.dual_learning_rate = float(dual_learning_rate)
         self.n_learned_epsilons, self.epsilon_max = int(n_learned_epsilons), float(epsilon_max)
-        self.register_buffer("atoms", th.linspace(self.v_min, self.v_max, self.n_atoms), persistent=False)
+        self.normalize_observations, self.obs_clip = bool(normalize_observations), float(obs_clip)
+        if self.normalize_observations and not isinstance(observation_space, spaces.Box):
+            raise ValueError(f"normalize_observations needs a Box observation space, got {type(observation_space).__name__}")
+        allowed_encoder = {"width", "blocks", "expansion"}
+        if critic_encoder is not None and (not isinstance(critic_encoder, dict) or set(critic_encoder) - allowed_encoder):
+            raise ValueError(
+                f"critic_encoder must be None or a dict with keys {sorted(allowed_encoder)}, got {critic_encoder!r}"
+            )
+        self.critic_encoder = dict(critic_encoder) if critic_encoder is not None else None
+        self.atom_spacing, self.atom_scale = str(atom_spacing), float(atom_scale)
+        self.register_buffer(
+            "atoms", make_atoms(self.v_min, self.v_max, self.n_atoms, self.atom_spacing, self.atom_scale), persistent=False
+        )
         low, high = th.as_tensor(action_space.low, dtype=th.float32), th.as_tensor(action_space.high, dtype=th.float32)
         self.register_buffer("action_low", low, persistent=False)
         self.register_buffer("action_high", high, persistent=False)
         self._build(lr_schedule)
 
     def _build(self, lr_schedule: Schedule) -> None:
-        action_dim = int(self.action_space.shape[0])
+        action_dim = int(np.prod(self.action_space.shape or (1,)))
         self.actor_features_extractor = self.make_features_extractor()
         self.critic_features_extractor = self.make_features_extractor()
         features_dim = self.actor_features_extractor.features_dim
         self.actor = GaussianActor(features_dim, action_dim, self.net_arch["pi"], self.init_std, self.min_std,
                                    self.n_learned_epsilons, self.epsilon_max)  # fmt: skip
-        self.critic = DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms)
+        self.obs_normalizer = (
+            ObservationNormalizer(tuple(self.observation_space.shape or ()), clip=self.obs_clip)
+            if self.normalize_observations
+            else None
+        )
+        if self.critic_encoder is None:
+            self.critic = DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads,
+                                               self.n_atoms)  # fmt: skip
+        else:
+            encoder = self.critic_encoder
+            self.critic = EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms,
+                                        encoder_width=int(encoder.get("width", 256)), n_blocks=int(encoder.get("blocks", 2)),
+                                        expansion=int(encoder.get("expansion", 4)),
+                                        initial_atom=int(self.atoms.abs().argmin()))  # fmt: skip
         self.duals = Duals(self.n_objectives, action_dim, **self.dual_kwargs)
         # Targets: hard copies, never trained directly.
         self.actor_features_extractor_target = copy.deepcopy(self.actor_features_extractor)
@@ -306,8 +544,8 @@ class MOMPOPolicy(BasePolicy):
             module.train(False)
         actor_params = list(self.actor_features_extractor.parameters()) + list(self.actor.parameters())
         critic_params = list(self.critic_features_extractor.parameters()) + list(self.critic.parameters())
-        self.actor.optimizer = self.optimizer_class(actor_params, lr=lr_schedule(1), **self.optimizer_kwargs)
-        self.critic.optimizer = self.optimizer_class(critic_params, lr=lr_schedule(1), **self.optimizer_kwargs)
+        self.actor.optimizer = self.optimizer_class(actor_params, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+        self.critic.optimizer = self.optimizer_class(critic_params, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self.dual_optimizer = th.optim.Adam(self.duals.parameters(), lr=self.dual_learning_rate, fused=True)
 
     # ---------------------------------------------------------------- structure
@@ -336,6 +574,11 @@ class MOMPOPolicy(BasePolicy):
             dual_learning_rate=self.dual_learning_rate,
             n_learned_epsilons=self.n_learned_epsilons,
             epsilon_max=self.epsilon_max,
+            normalize_observations=self.normalize_observations,
+            obs_clip=self.obs_clip,
+            atom_spacing=self.atom_spacing,
+            atom_scale=self.atom_scale,
+            critic_encoder=self.critic_encoder,
             features_extractor_class=self.features_extractor_class,
             features_extractor_kwargs=self.features_extractor_kwargs,
             **self.dual_kwargs,
@@ -351,6 +594,12 @@ class MOMPOPolicy(BasePolicy):
         for module in online:
             module.train(mode)
         self.training = mode
+
+    def extract_features(self, obs: PyTorchObs, features_extractor: BaseFeaturesExtractor) -> th.Tensor:
+        """SB3's preprocessing and features extractor, after the observation normaliser (if any)."""
+        if self.obs_normalizer is not None:
+            obs = self.obs_normalizer(obs)
+        return super().extract_features(obs, features_extractor)
 
     # ---------------------------------------------------------------- acting
     def distribution(self, obs: PyTorchObs, target: bool = False) -> tuple[th.Tensor, th.Tensor]:
@@ -382,8 +631,9 @@ class MOMPOPolicy(BasePolicy):
 class MultiInputMOMPOPolicy(MOMPOPolicy):
     """MOMPOPolicy for Dict observations (SB3's CombinedExtractor)."""
 
-    def __init__(self, *args, features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor, **kwargs) -> None:
-        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)
+    def __init__(self, *args: Any, features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor,
+                 **kwargs: Any) -> None:  # fmt: skip
+        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)  # type: ignore[misc]
 
 
 MlpPolicy = MOMPOPolicy

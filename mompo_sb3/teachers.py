@@ -51,6 +51,54 @@ class TeacherLoadError(ValueError):
     """A teacher file is missing, corrupt, or holds a policy that cannot be a teacher."""
 
 
+#: Largest inflated size of a teacher zip's ``data`` entry (JSON). A model's JSON is ~15 KB;
+#: models that embed teachers carry them pickled in it (~1 MB per humanoid teacher).
+MAX_DATA_BYTES = 8 << 20
+#: Default largest inflated size of ``policy.pth``: the shipped teachers' weights are under
+#: 1 MB, a whole paper-sized humanoid MOMPO model (critics and targets included) ~10 MB.
+#: ``Teacher.load(..., max_weights_bytes=...)`` raises it.
+MAX_WEIGHTS_BYTES = 64 << 20
+_CHUNK = 1 << 20
+
+
+def _read_capped(archive: zipfile.ZipFile, name: str, limit: int, source: Path) -> bytes:
+    """An entry's bytes, refusing it as soon as inflating passes ``limit`` (the header's size can lie)."""
+    declared = archive.getinfo(name).file_size
+    if declared > limit:
+        raise TeacherLoadError(f"{source}: entry {name!r} declares {declared} bytes inflated, above the limit of {limit}")
+    chunks, total = [], 0
+    with archive.open(name) as stream:
+        while chunk := stream.read(_CHUNK):
+            total += len(chunk)
+            if total > limit:
+                raise TeacherLoadError(f"{source}: entry {name!r} inflates past the limit of {limit} bytes (a zip bomb?)")
+            chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def _check_finite(state: dict[str, th.Tensor], source: str) -> None:
+    for name, tensor in state.items():
+        if not isinstance(tensor, th.Tensor):
+            raise TeacherLoadError(f"{source}: weights entry {name!r} is a {type(tensor).__name__}, not a tensor")
+        if tensor.is_floating_point() and not bool(th.isfinite(tensor).all()):
+            raise TeacherLoadError(f"{source}: tensor {name!r} holds non-finite values (NaN or inf)")
+
+
+def _check_chain(layers: list[nn.Linear], heads: dict[str, nn.Linear], obs_size: int, action_size: int, source: str) -> None:
+    """Each layer's inputs = the previous layer's outputs, the first = the observation size, heads = the action size."""
+    width = obs_size
+    for index, layer in enumerate(layers):
+        if layer.in_features != width:
+            what = "the observation size" if index == 0 else f"layer {index - 1}'s outputs"
+            raise TeacherLoadError(f"{source}: hidden layer {index} takes {layer.in_features} inputs, but {what} is {width} "
+                                   f"(weight shape {tuple(layer.weight.shape)})")  # fmt: skip
+        width = layer.out_features
+    for name, head in heads.items():
+        if head.in_features != width or head.out_features != action_size:
+            raise TeacherLoadError(f"{source}: head {name!r} has weight shape {tuple(head.weight.shape)}, expected "
+                                   f"{(action_size, width)} (action size {action_size}, last hidden width {width})")  # fmt: skip
+
+
 def _parse_number_list(text: Any) -> np.ndarray:
     if isinstance(text, list):
         return np.asarray(text, dtype=np.float64)
@@ -103,6 +151,9 @@ def _linear_stack(state: dict[str, th.Tensor], prefix: str) -> list[nn.Linear]:
 
 def _linear_from(state: dict[str, th.Tensor], name: str) -> nn.Linear:
     weight, bias = state[f"{name}.weight"], state[f"{name}.bias"]
+    if weight.dim() != 2 or tuple(bias.shape) != (weight.shape[0],) or 0 in weight.shape:
+        raise TeacherLoadError(f"layer {name!r}: weight shape {tuple(weight.shape)} and bias shape {tuple(bias.shape)} "
+                               "do not make a linear layer")  # fmt: skip
     layer = nn.Linear(weight.shape[1], weight.shape[0])
     layer.weight.data.copy_(weight)
     layer.bias.data.copy_(bias)
@@ -120,6 +171,13 @@ class Teacher(nn.Module):
     Build one with :meth:`load`. Optional observation normalisation (a teacher trained under
     ``VecNormalize``): pass ``obs_mean``/``obs_var`` (or :meth:`with_vecnormalize`).
     """
+
+    obs_mean: th.Tensor
+    obs_std: th.Tensor
+    action_low: th.Tensor
+    action_high: th.Tensor
+    stddev_head: nn.Module | None
+    log_std: nn.Parameter
 
     def __init__(self, kind: str, encoder: nn.Module, mean_head: nn.Module, stddev: nn.Module | nn.Parameter,
                  observation_space: spaces.Box, action_space: spaces.Box, std_scale: float = 1.0,
@@ -143,8 +201,14 @@ class Teacher(nn.Module):
 
     # ------------------------------------------------------------------ loading
     @classmethod
-    def load(cls, path: str | Path, device: str | th.device = "cpu") -> Teacher:
-        """Read a saved SB3 model zip (MOMPO, SAC, TQC, PPO, A2C) without unpickling anything."""
+    def load(cls, path: str | Path, device: str | th.device = "cpu", max_weights_bytes: int = MAX_WEIGHTS_BYTES) -> Teacher:
+        """Read a saved SB3 model zip (MOMPO, SAC, TQC, PPO, A2C) without unpickling anything.
+
+        Made for files you did not make: nothing in the file is executed, entries inflating past
+        :data:`MAX_DATA_BYTES` (JSON) or ``max_weights_bytes`` are refused while inflating, and the
+        rebuilt network is checked against the declared spaces (each layer's shape) and for
+        non-finite weights. Every refusal is a :class:`TeacherLoadError` naming what is wrong.
+        """
         path = Path(path)
         if path.suffix != ".zip" and not path.exists():
             path = path.with_suffix(".zip")
@@ -157,9 +221,10 @@ class Teacher(nn.Module):
                     raise TeacherLoadError(
                         f"{path} is not an SB3 model zip (needs 'data' and 'policy.pth'; has {sorted(names)})"
                     )
-                data = json.loads(archive.read("data").decode("utf-8"))
-                state = th.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
-        except zipfile.BadZipFile as err:
+                data = json.loads(_read_capped(archive, "data", MAX_DATA_BYTES, path).decode("utf-8"))
+                weights = _read_capped(archive, "policy.pth", int(max_weights_bytes), path)
+                state = th.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError) as err:
             raise TeacherLoadError(f"{path} is not a valid zip file: {err}") from err
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise TeacherLoadError(f"{path}: its 'data' entry is not valid JSON ({err})") from err
@@ -167,6 +232,8 @@ class Teacher(nn.Module):
             if isinstance(err, TeacherLoadError):
                 raise
             raise TeacherLoadError(f"{path}: cannot read its weights safely ({type(err).__name__}: {err})") from err
+        if not isinstance(data, dict) or not isinstance(state, dict):
+            raise TeacherLoadError(f"{path}: 'data' must be a JSON object and 'policy.pth' a dict of tensors")
         teacher = cls.from_parts(data, state, source=str(path))
         return teacher.to(device)
 
@@ -184,8 +251,22 @@ class Teacher(nn.Module):
         kind = _POLICY_KINDS.get(policy_name)
         if kind is None:
             raise TeacherLoadError(f"{source}: unsupported policy class {policy_name!r}; supported: {sorted(_POLICY_KINDS)}")
-        observation_space = _box_from_json(data.get("observation_space"), "observation")
-        action_space = _box_from_json(data.get("action_space"), "action")
+        _check_finite(state, source)
+        try:
+            observation_space = _box_from_json(data.get("observation_space"), "observation")
+            action_space = _box_from_json(data.get("action_space"), "action")
+        except TeacherLoadError as err:
+            raise TeacherLoadError(f"{source}: {err}") from None
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            raise TeacherLoadError(f"{source}: the saved spaces cannot be read ({type(err).__name__}: {err})") from None
+        if len(observation_space.shape) != 1 or len(action_space.shape) != 1 or 0 in (*observation_space.shape,
+                                                                                     *action_space.shape):  # fmt: skip
+            raise TeacherLoadError(f"{source}: teachers need flat Box spaces, got observation {observation_space.shape} "
+                                   f"and action {action_space.shape}")  # fmt: skip
+        if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))
+                and np.all(action_space.low < action_space.high)):  # fmt: skip
+            raise TeacherLoadError(f"{source}: the action space bounds must be finite with low < high")
+        obs_size, action_size = int(observation_space.shape[0]), int(action_space.shape[0])
         policy_kwargs = {k: _literal(v) for k, v in (data.get("policy_kwargs") or {}).items()} if isinstance(
             data.get("policy_kwargs"), dict) else {}  # fmt: skip
         if policy_kwargs.get("use_sde") is True or data.get("use_sde") is True:
@@ -194,31 +275,104 @@ class Teacher(nn.Module):
             if kind == "sac":
                 activation = _activation_from(policy_kwargs, "ReLU")
                 layers = _linear_stack(state, "actor.latent_pi")
+                mu, log_std_head = _linear_from(state, "actor.mu"), _linear_from(state, "actor.log_std")
+                _check_chain(layers, {"actor.mu": mu, "actor.log_std": log_std_head}, obs_size, action_size, source)
                 encoder = nn.Sequential(*[m for layer in layers for m in (layer, activation())])
-                return cls("sac", encoder, _linear_from(state, "actor.mu"), _linear_from(state, "actor.log_std"),
-                           observation_space, action_space, source=source)  # fmt: skip
+                return cls("sac", encoder, mu, log_std_head, observation_space, action_space, source=source)
             if kind == "gaussian":
                 activation = _activation_from(policy_kwargs, "Tanh")
                 layers = _linear_stack(state, "mlp_extractor.policy_net")
+                action_net = _linear_from(state, "action_net")
+                _check_chain(layers, {"action_net": action_net}, obs_size, action_size, source)
+                if tuple(state["log_std"].shape) != (action_size,):
+                    raise TeacherLoadError(f"{source}: log_std has shape {tuple(state['log_std'].shape)}, expected "
+                                           f"({action_size},) (the action size)")  # fmt: skip
                 encoder = nn.Sequential(*[m for layer in layers for m in (layer, activation())])
                 log_std = nn.Parameter(state["log_std"].clone(), requires_grad=False)
-                return cls("gaussian", encoder, _linear_from(state, "action_net"), log_std, observation_space,
-                           action_space, source=source)  # fmt: skip
-            # MOMPO: Linear -> LayerNorm -> tanh, then Linear -> ELU.
-            layers = _linear_stack(state, "actor.encoder")
-            norm = nn.LayerNorm(state["actor.encoder.1.weight"].shape[0])
-            norm.weight.data.copy_(state["actor.encoder.1.weight"])
-            norm.bias.data.copy_(state["actor.encoder.1.bias"])
-            modules: list[nn.Module] = [layers[0], norm, nn.Tanh()]
-            for layer in layers[1:]:
-                modules += [layer, nn.ELU()]
-            init_std = float(policy_kwargs.get("init_std", 0.5))
-            min_std = float(policy_kwargs.get("min_std", 1e-6))
-            return cls("mompo", nn.Sequential(*modules), _linear_from(state, "actor.mean_head"),
-                       _linear_from(state, "actor.stddev_head"), observation_space, action_space,
-                       std_scale=init_std / math.log(2.0), min_std=min_std, source=source)  # fmt: skip
+                return cls("gaussian", encoder, action_net, log_std, observation_space, action_space, source=source)
+            return cls._mompo_from_parts(state, policy_kwargs, observation_space, action_space, source)
         except KeyError as err:
             raise TeacherLoadError(f"{source}: the weights lack {err} expected for a {policy_name} teacher") from err
+
+    @classmethod
+    def _mompo_from_parts(cls, state: dict[str, th.Tensor], policy_kwargs: dict[str, Any], observation_space: spaces.Box,
+                          action_space: spaces.Box, source: str) -> Teacher:  # fmt: skip
+        """A MOMPO teacher: the model's own :class:`~mompo_sb3.policies.GaussianActor`, rebuilt from the
+        saved policy kwargs (plain numbers only), with its saved weights loaded into it."""
+        from mompo_sb3.policies import DEFAULT_POLICY_ARCH, GaussianActor
+
+        net_arch = policy_kwargs.get("net_arch")
+        arch = net_arch.get("pi") if isinstance(net_arch, dict) else net_arch
+        arch = list(DEFAULT_POLICY_ARCH) if arch is None else arch
+        if not isinstance(arch, (list, tuple)) or not arch or not all(isinstance(v, int) and 0 < v <= 1 << 16 for v in arch):
+            raise TeacherLoadError(f"{source}: the policy's net_arch {net_arch!r} is not a list of layer sizes")
+        init_std = float(policy_kwargs.get("init_std", 0.5))
+        min_std = float(policy_kwargs.get("min_std", 1e-6))
+        if not (init_std > 0 and math.isfinite(init_std) and min_std >= 0 and math.isfinite(min_std)):
+            raise TeacherLoadError(f"{source}: init_std/min_std must be finite, > 0 and >= 0; got {init_std!r}, {min_std!r}")
+        actor_state = {k[len("actor.") :]: v for k, v in state.items() if k.startswith("actor.")}
+        if not actor_state:
+            raise TeacherLoadError(f"{source}: the weights hold no 'actor.' tensors")
+        # Shapes first, from the declared sizes alone, so that a lying net_arch allocates nothing.
+        obs_size, action_size = int(np.prod(observation_space.shape)), int(np.prod(action_space.shape))
+        linear_indices = [0] + [3 + 2 * k for k in range(len(arch) - 1)]  # Linear, LN, Tanh, (Linear, ELU)*
+        inputs = [obs_size, *arch[:-1]]
+        expected_shapes: dict[str, tuple[int, ...]] = {
+            f"encoder.{i}.weight": (size, width) for i, size, width in zip(linear_indices, arch, inputs, strict=True)
+        }
+        expected_shapes.update({"mean_head.weight": (action_size, arch[-1]), "stddev_head.weight": (action_size, arch[-1]),
+                                "encoder.1.weight": (arch[0],)})  # fmt: skip
+        for name, shape in expected_shapes.items():
+            found = actor_state.get(name)
+            if found is None:
+                raise TeacherLoadError(
+                    f"{source}: the weights lack actor.{name} of a MOMPO teacher with net_arch {list(arch)}"
+                )
+            if tuple(found.shape) != shape:
+                raise TeacherLoadError(f"{source}: layer actor.{name} has shape {tuple(found.shape)}, but the declared spaces "
+                                       f"(observation {obs_size}, action {action_size}) and net_arch {list(arch)} need {shape}")  # fmt: skip
+        n_epsilons = 0
+        if "epsilon_head.net.4.bias" in actor_state:
+            n_epsilons = int(actor_state["epsilon_head.net.4.bias"].reshape(-1).shape[0])
+            if not 0 < n_epsilons <= 64:
+                raise TeacherLoadError(f"{source}: actor.epsilon_head has {n_epsilons} outputs (allowed: 1 to 64)")
+        actor = GaussianActor(obs_size, action_size, arch, init_std, min_std, n_epsilons)
+        expected = actor.state_dict()
+        missing = sorted(set(expected) - set(actor_state))
+        if missing:
+            raise TeacherLoadError(f"{source}: the weights lack {', '.join('actor.' + k for k in missing)} of a MOMPO teacher "
+                                   f"with net_arch {list(arch)}")  # fmt: skip
+        for name, tensor in expected.items():
+            if tuple(actor_state[name].shape) != tuple(tensor.shape):
+                raise TeacherLoadError(f"{source}: layer actor.{name} has shape {tuple(actor_state[name].shape)}, but the "
+                                       f"declared spaces (observation {obs_size}, action {action_space.shape[0]}) and "
+                                       f"net_arch {list(arch)} need {tuple(tensor.shape)}")  # fmt: skip
+        actor.load_state_dict({k: actor_state[k] for k in expected})
+        teacher = cls("mompo", actor.encoder, actor.mean_head, actor.stddev_head, observation_space, action_space,
+                      std_scale=actor._std_scale, min_std=min_std, source=source)  # fmt: skip
+        if "obs_normalizer.mean" in state or "obs_normalizer.var" in state:
+            clip = policy_kwargs.get("obs_clip", 10.0)
+            if not isinstance(clip, (int, float)) or isinstance(clip, bool):
+                raise TeacherLoadError(f"{source}: obs_clip must be a number, got {clip!r}")
+            teacher._apply_normalizer(state, float(clip), source)
+        return teacher
+
+    def _apply_normalizer(self, state: dict[str, th.Tensor], clip: float, source: str) -> None:
+        """The running observation statistics a MOMPO model saved (``normalize_observations=True``)."""
+        mean, var = state.get("obs_normalizer.mean"), state.get("obs_normalizer.var")
+        if mean is None or var is None:
+            raise TeacherLoadError(f"{source}: the observation statistics are incomplete (needs obs_normalizer.mean and .var)")
+        for name, value in (("obs_normalizer.mean", mean), ("obs_normalizer.var", var)):
+            if tuple(value.shape) != tuple(self.obs_mean.shape):
+                raise TeacherLoadError(f"{source}: {name} has shape {tuple(value.shape)}, the observation space "
+                                       f"{tuple(self.obs_mean.shape)}")  # fmt: skip
+            if not bool(th.isfinite(value).all()) or (name.endswith("var") and bool((value < 0).any())):
+                raise TeacherLoadError(f"{source}: {name} holds non-finite or negative values")
+        if not (clip > 0 and math.isfinite(clip)):
+            raise TeacherLoadError(f"{source}: obs_clip must be a finite number > 0, got {clip!r}")
+        self.obs_mean.copy_(mean.float())
+        self.obs_std.copy_(th.sqrt(var.float() + 1e-8))
+        self.clip_obs = clip
 
     def with_vecnormalize(self, obs_mean, obs_var, clip_obs: float = 10.0, epsilon: float = 1e-8) -> Teacher:
         """Normalise observations as the teacher's VecNormalize did: clip((o - mean) / sqrt(var + eps))."""
@@ -245,16 +399,18 @@ class Teacher(nn.Module):
     def distribution(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """Mean and stddev [B, D] of the teacher's Gaussian (pre-tanh for SAC) in policy units."""
         obs = obs.float()
-        if math.isfinite(self.clip_obs) or bool((self.obs_std != 1).any()):
+        if math.isfinite(self.clip_obs) or bool(th.any(self.obs_std != 1)):
             obs = ((obs - self.obs_mean) / self.obs_std).clamp(-self.clip_obs, self.clip_obs)
         hidden = self.encoder(obs.flatten(1))
         mean = self.mean_head(hidden)
-        if self.kind == "sac":
-            stddev = self.stddev_head(hidden).clamp(_SAC_LOG_STD_MIN, _SAC_LOG_STD_MAX).exp()
-        elif self.kind == "gaussian":
+        if self.kind == "gaussian":
             stddev = self.log_std.exp().expand_as(mean)
         else:
-            stddev = F.softplus(self.stddev_head(hidden)) * self.std_scale + self.min_std
+            assert self.stddev_head is not None
+            if self.kind == "sac":
+                stddev = self.stddev_head(hidden).clamp(_SAC_LOG_STD_MIN, _SAC_LOG_STD_MAX).exp()
+            else:
+                stddev = F.softplus(self.stddev_head(hidden)) * self.std_scale + self.min_std
         return mean, stddev
 
     @th.no_grad()
@@ -347,7 +503,7 @@ class TeacherObjective(ValueObjective):
         learned = isinstance(epsilon, str) and epsilon == "learned"
         if isinstance(epsilon, str) and not learned:
             raise ValueError(f"teacher epsilon must be a number or 'learned', got {epsilon!r}")
-        super().__init__(name, 0.1 if learned else epsilon)
+        super().__init__(name, 0.1 if learned else float(epsilon))
         self.learned = learned
         self.teacher = teacher
         self.action_low: th.Tensor | None = None
@@ -368,11 +524,13 @@ class TeacherObjective(ValueObjective):
 
     def to(self, device) -> TeacherObjective:
         self.teacher.to(device)
-        if self.action_low is not None:
+        if self.action_low is not None and self.action_high is not None:
             self.action_low, self.action_high = self.action_low.to(device), self.action_high.to(device)
         return self
 
-    def q_values(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
+    def q_values(self, observations, actions: th.Tensor) -> th.Tensor:
+        if self.action_low is None or self.action_high is None:
+            raise RuntimeError(f"teacher objective {self.name!r} is not bound to an action space (MOMPO binds it)")
         env_actions = self.action_low + 0.5 * (actions + 1.0) * (self.action_high - self.action_low)
         return self.sign * self.teacher.log_prob_env(observations, env_actions)
 
@@ -390,7 +548,7 @@ def build_teacher_objectives(teachers, teacher_epsilon) -> list[TeacherObjective
     if not named:
         return []
     if isinstance(teacher_epsilon, str) or np.isscalar(teacher_epsilon):
-        bounds = [teacher_epsilon] * len(named)
+        bounds: list[Any] = [teacher_epsilon] * len(named)
     else:
         bounds = list(teacher_epsilon)
         if len(bounds) != len(named):

@@ -2,6 +2,15 @@
 
     python -m mompo_teachers.train point_mass-line-x --steps 100000 --seed 0
     python -m mompo_teachers.train humanoid-stand --steps 3000000 --seed 0 --fast &   # hours
+    nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --steps 1000000 --threads 2 \
+        --eval-freq 50000 --slim > runs/stand.log 2>&1 &                               # ~1.5-2 h on 2 cores
+
+With ``--preset`` the agent is ``MOMPO.preset(NAME, ...)`` and the envs take the preset's options
+(``action_repeat``); ``--steps``, ``--eval-freq`` and ``--checkpoint-freq`` then count control steps
+(dm_control's env steps), and each evaluation appends a row to ``runs/TASK-sSEED/eval.csv``:
+control steps, agent steps, updates, wall clock, the deterministic return (mean, std over
+``--eval-episodes``), and the critic check: the task critic's mean Q over the states of one
+stochastic episode against their Monte Carlo discounted return.
 
 TASK is a suite id without the ``mompo/`` prefix and ``-v0`` suffix. Writes
 ``runs/TASK-sSEED/`` (progress.csv, evaluations, checkpoints with replay buffer for
@@ -21,7 +30,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 
@@ -30,13 +39,14 @@ from mompo_sb3 import MOMPO
 from mompo_sb3.runtime import FAST_OPTIONS
 
 
-def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int) -> dict:
+def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
     """Deterministic evaluation: returns, and for point_mass the fraction ending within the target."""
-    env = gym.make(env_id)
+    env = gym.make(env_id, **(env_kwargs or {}))
     returns, final_distances, lengths = [], [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed + 10_000 + episode)
-        total, done, info, steps = 0.0, False, {}, 0
+        total, done, steps = 0.0, False, 0
+        info: dict = {}
         while not done:
             action, _ = model.predict(obs, deterministic=True)
             obs, reward, terminated, truncated, info = env.step(action)
@@ -54,7 +64,7 @@ def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int) -> dict:
         "episode_length_mean": float(np.mean(lengths)),
     }
     if final_distances:
-        target = env.unwrapped.target_size
+        target = env.unwrapped.target_size  # type: ignore[attr-defined]
         result["final_distance_mean"] = float(np.mean(final_distances))
         result["fraction_within_target"] = float(np.mean(np.asarray(final_distances) <= target))
         result["target_size"] = target
@@ -74,13 +84,83 @@ def slim_teacher_zip(path: Path) -> None:
         data = archive.read("data")
         state = th.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
         version = archive.read("_stable_baselines3_version") if "_stable_baselines3_version" in archive.namelist() else b""
-    actor = {k: v for k, v in state.items() if k.startswith(("actor.", "actor_features_extractor."))}
+    actor = {k: v for k, v in state.items() if k.startswith(("actor.", "actor_features_extractor.", "obs_normalizer."))}
     buffer = io.BytesIO()
     th.save(actor, buffer)
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("data", data)
         archive.writestr("policy.pth", buffer.getvalue())
         archive.writestr("_stable_baselines3_version", version)
+
+
+def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) -> tuple[float, float]:
+    """(mean task Q, mean Monte Carlo discounted return) over the first half of one stochastic episode.
+
+    Q(s_t, a_t) with a_t the action taken (the policy's own sample); the return-to-go is
+    truncated at the episode's end, so only the first ``horizon_fraction`` of the states are
+    used (gamma^250 = 0.08 of the tail is lost at gamma 0.99, 500 agent steps).
+    """
+    obs, _ = env.reset(seed=seed)
+    observations, actions, rewards, done = [], [], [], False
+    while not done:
+        action, _ = model.predict(obs, deterministic=False)
+        observations.append(obs)
+        actions.append(action)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        rewards.append(float(reward))
+        done = terminated or truncated
+    returns, running = np.zeros(len(rewards)), 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        running = rewards[t] + model.gamma * running
+        returns[t] = running
+    keep = max(1, int(len(rewards) * horizon_fraction))
+    policy = model.policy
+    with th.no_grad():
+        obs_t = th.as_tensor(np.asarray(observations[:keep]), dtype=th.float32)
+        act_t = th.as_tensor(policy.scale_action(np.asarray(actions[:keep])), dtype=th.float32)
+        features = policy.extract_features(obs_t, policy.critic_features_extractor)
+        probs = th.softmax(model.critic(features, act_t).float(), dim=-1)[:, 0]  # the task head
+        q = probs @ policy.atoms
+    return float(q.mean()), float(returns[:keep].mean())
+
+
+class EvalLog(BaseCallback):
+    """Every ``eval_freq`` control steps: deterministic evaluation and the critic check, one CSV row each."""
+
+    FIELDS = ("control_steps", "agent_steps", "updates", "wall_s", "return_mean", "return_std", "q_mean", "mc_return")
+
+    def __init__(self, env_id: str, env_kwargs: dict, path: Path, eval_freq: int, episodes: int, seed: int,
+                 start_time: float, wall_offset: float = 0.0) -> None:  # fmt: skip
+        super().__init__()
+        self.env_id, self.env_kwargs, self.path, self.eval_freq = env_id, env_kwargs, path, eval_freq
+        self.episodes, self.seed, self.start_time, self.wall_offset = episodes, seed, start_time, wall_offset
+        self.repeat = int(env_kwargs.get("action_repeat", 1))
+        self.next_at = 0
+        self.best = -np.inf
+
+    def _on_training_start(self) -> None:
+        control = self.model.num_timesteps * self.repeat
+        self.next_at = (control // self.eval_freq + 1) * self.eval_freq
+        if not self.path.exists():
+            self.path.write_text(",".join(self.FIELDS) + "\n")
+
+    def _on_step(self) -> bool:
+        assert isinstance(self.model, MOMPO)
+        control = self.model.num_timesteps * self.repeat
+        if control < self.next_at:
+            return True
+        self.next_at += self.eval_freq
+        result = evaluate(self.model, self.env_id, self.episodes, self.seed, self.env_kwargs)
+        check_env = gym.make(self.env_id, **self.env_kwargs)
+        q_mean, mc_return = critic_check(self.model, check_env, self.seed + 777 + control)
+        row = (control, self.model.num_timesteps, self.model._n_updates, round(time.time() - self.start_time + self.wall_offset, 1),
+               round(result["return_mean"], 2), round(result["return_std"], 2), round(q_mean, 3), round(mc_return, 3))  # fmt: skip
+        with open(self.path, "a") as f:
+            f.write(",".join(str(v) for v in row) + "\n")
+        if result["return_mean"] > self.best:
+            self.best = result["return_mean"]
+            self.model.save(self.path.parent / "best_model")
+        return True
 
 
 def default_hyperparameters(task: str) -> dict:
@@ -125,13 +205,24 @@ def main(argv: list[str] | None = None) -> dict:
         help="ship only what a Teacher needs (data and the actor's weights): no critic, no optimizers",
     )
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the run folder")
+    parser.add_argument("--preset", default=None, help="a MOMPO preset (mompo_sb3.presets.PRESETS), e.g. small-budget")
+    parser.add_argument("--run-name", default=None, help="run folder name (default TASK-sSEED)")
     args = parser.parse_args(argv)
 
     env_id = f"mompo/{args.task}-v0"
     if env_id not in gym.registry:
         parser.error(f"unknown task {args.task!r}; known: {sorted(k[6:-3] for k in mompo_envs.ENV_IDS)}")
     th.set_num_threads(args.threads)
-    run_dir = args.runs / f"{args.task}-s{args.seed}"
+    env_kwargs: dict = {}
+    if args.preset is not None:
+        from mompo_sb3.presets import get_preset
+
+        try:
+            env_kwargs = dict(get_preset(args.preset).env_kwargs)
+        except ValueError as err:
+            parser.error(str(err))
+    repeat = int(env_kwargs.get("action_repeat", 1))
+    run_dir = args.runs / (args.run_name or f"{args.task}-s{args.seed}")
     run_dir.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
     command = "python -m mompo_teachers.train " + " ".join(
@@ -141,7 +232,7 @@ def main(argv: list[str] | None = None) -> dict:
     if not args.export_only:
         with open(command_file, "a") as f:
             f.write(command + "\n")
-    env = Monitor(gym.make(env_id))
+    env = Monitor(gym.make(env_id, **env_kwargs))
     checkpoints = sorted((run_dir / "checkpoints").glob("teacher_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     if (args.resume or args.export_only) and checkpoints:
         latest = checkpoints[-1]
@@ -149,7 +240,16 @@ def main(argv: list[str] | None = None) -> dict:
         buffer = latest.with_name(latest.stem.replace("teacher_", "teacher_replay_buffer_") + ".pkl")
         if buffer.exists() and not args.export_only:
             model.load_replay_buffer(buffer)
+        elif not args.export_only:  # the model alone: refill the buffer before training again
+            model.learning_starts = model.num_timesteps + 5000
         print(f"resumed from {latest} at {model.num_timesteps} steps")
+    elif args.preset is not None:
+        overrides = {}
+        if args.v_max is not None:
+            overrides["v_max"] = args.v_max
+        if args.train_freq != parser.get_default("train_freq"):
+            overrides["train_freq"] = args.train_freq
+        model = MOMPO.preset(args.preset, "MlpPolicy", env, seed=args.seed, **overrides)
     else:
         hyper = default_hyperparameters(args.task)
         if args.v_max is not None:
@@ -164,28 +264,39 @@ def main(argv: list[str] | None = None) -> dict:
     if not args.export_only:  # (an export must not overwrite the run's progress.csv, nor a resumed run)
         log_dir = run_dir / f"resumed_at_{model.num_timesteps}" if args.resume and checkpoints else run_dir
         model.set_logger(configure(str(log_dir), ["csv", "stdout"] if sys.stdout.isatty() else ["csv"]))
-    eval_env = Monitor(gym.make(env_id))
+    eval_env = Monitor(gym.make(env_id, **env_kwargs))
+    start = time.time()
     callbacks = [
         EvalCallback(
             eval_env,
             n_eval_episodes=5,
-            eval_freq=args.eval_freq,
+            eval_freq=max(args.eval_freq // repeat, 1),
             best_model_save_path=str(run_dir),
             log_path=str(run_dir),
             deterministic=True,
             verbose=0,
         ),  # fmt: skip
         CheckpointCallback(
-            args.checkpoint_freq, str(run_dir / "checkpoints"), name_prefix="teacher", save_replay_buffer=True
+            max(args.checkpoint_freq // repeat, 1),
+            str(run_dir / "checkpoints"),
+            name_prefix="teacher",
+            save_replay_buffer=args.preset is None,
         ),  # fmt: skip
     ]
-    start = time.time()
+    if args.preset is not None:  # its own evaluation log (control steps, wall clock, critic check) replaces EvalCallback
+        previous_wall = 0.0
+        eval_csv = run_dir / "eval.csv"
+        if args.resume and eval_csv.exists():
+            lines = eval_csv.read_text().strip().splitlines()
+            previous_wall = float(lines[-1].split(",")[3]) if len(lines) > 1 else 0.0
+        callbacks[0] = EvalLog(env_id, env_kwargs, eval_csv, args.eval_freq, args.eval_episodes, args.seed, start,
+                               previous_wall)  # fmt: skip
     if args.export_only:
         if not checkpoints:
             parser.error(f"--export-only: no checkpoint in {run_dir / 'checkpoints'}")
         model = MOMPO.load(checkpoints[-1], env=env)
     else:
-        remaining = max(args.steps - model.num_timesteps, 0)
+        remaining = max(args.steps // repeat - model.num_timesteps, 0)
         model.learn(remaining, callback=callbacks, reset_num_timesteps=not args.resume, progress_bar=False)
         model.save(run_dir / "final_model")
     elapsed = time.time() - start
@@ -193,7 +304,7 @@ def main(argv: list[str] | None = None) -> dict:
     candidates = {"final": model}
     if best_path.exists():
         candidates["best"] = MOMPO.load(best_path, env=env)
-    results = {name: evaluate(m, env_id, args.eval_episodes, args.seed) for name, m in candidates.items()}
+    results = {name: evaluate(m, env_id, args.eval_episodes, args.seed, env_kwargs) for name, m in candidates.items()}
     chosen = max(results, key=lambda name: results[name]["return_mean"])
     candidates[chosen].save(args.out / f"{args.task}.zip")
     if args.slim:
@@ -204,7 +315,11 @@ def main(argv: list[str] | None = None) -> dict:
         "command": command_file.read_text().strip().splitlines()[-1] if command_file.exists() else command,
         "export_command": command if args.export_only else None,
         "seed": args.seed,
-        "steps": int(model.num_timesteps),
+        "steps": int(model.num_timesteps) * repeat,
+        "agent_steps": int(model.num_timesteps),
+        "updates": int(model._n_updates),
+        "preset": args.preset,
+        "env_kwargs": env_kwargs,
         "chosen": chosen,
         "evaluation": results[chosen],
         "all_evaluations": results,
@@ -213,8 +328,12 @@ def main(argv: list[str] | None = None) -> dict:
         "bf16_target": bool(model.bf16_target),
         "bf16_critic": bool(getattr(model, "bf16_critic", False)),
         "compile_update": bool(getattr(model, "compile_update", False)),
-        "net_arch": args.net_arch,
-        "train_freq": args.train_freq,
+        "net_arch": model.policy.net_arch,
+        "critic_encoder": getattr(model.policy, "critic_encoder", None),
+        "normalize_observations": bool(getattr(model.policy, "normalize_observations", False)),
+        "train_freq": int(model.train_freq.frequency),
+        "gradient_steps": int(model.gradient_steps),
+        "n_atoms": int(model.n_atoms),
         "v_max": float(model.v_max),
     }
     (args.out / f"{args.task}.json").write_text(json.dumps(record, indent=2) + "\n")

@@ -30,14 +30,17 @@ def test_parity_with_dm_control_whole_episode(env_id):
     env = gym.make(env_id, obs_dtype=np.float64)
     ref = suite.load(domain, task, task_kwargs={"random": 7})
     obs, _ = env.reset(seed=7)
-    assert np.abs(obs - flat(ref.reset().observation)).max() <= 1e-6
+    assert np.abs(obs - flat(ref.reset().observation)).max() == 0.0  # the same MuJoCo state, copied
     rng = np.random.default_rng(1)
+    worst_obs = worst_reward = 0.0
     for t in range(1000):
         action = rng.uniform(-1, 1, env.action_space.shape)
         obs, reward, terminated, truncated, _ = env.step(action)
         ts = ref.step(action)
-        assert np.abs(obs - flat(ts.observation)).max() <= 1e-6, t
-        assert abs(reward - ts.reward) <= 1e-6, t
+        worst_obs = max(worst_obs, float(np.abs(obs - flat(ts.observation)).max()))
+        worst_reward = max(worst_reward, abs(reward - ts.reward))
+        # As the README states: the same physics (difference 0.0), rewards within float64 rounding.
+        assert worst_obs <= 1e-12 and worst_reward <= 1e-15, (t, worst_obs, worst_reward)
         assert not terminated
         assert truncated == (t == 999) == ts.last()
 

@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
 import mompo_envs  # noqa: F401  (registers the ids)
@@ -64,7 +63,12 @@ def test_shipped_line_teachers_reach_their_line(name):
 def test_unknown_teacher_name_lists_the_available_ones():
     with pytest.raises(KeyError, match="available"):
         mompo_teachers.path("no-such-teacher")
-    assert np.all([isinstance(n, str) for n in mompo_teachers.available()])
+    from pathlib import Path
+
+    shipped = {p.stem for p in (Path(mompo_teachers.__file__).parent / "zoo").glob("*.zip")}
+    assert set(mompo_teachers.available()) == shipped and len(shipped) >= 4
+    for name in mompo_teachers.available():
+        assert mompo_teachers.load(name).kind == "mompo"
 
 
 @pytest.mark.parametrize("name", ["humanoid-stand", "humanoid-walk-upright-terminating"])

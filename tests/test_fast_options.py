@@ -35,13 +35,15 @@ def test_projection_propagates_a_nan_return_without_failing():
 
 def one_batch_gradients(model, data):
     """Critic loss and critic gradient of one update's losses on a fixed batch (no optimizer step)."""
-    sampled, mean_old, stddev_old, target_probs, q_values = model._target_pass(data)
-    losses, _ = model._losses(data.observations, data.actions, data.next_observations, target_probs, q_values,
-                              sampled, mean_old, stddev_old)  # fmt: skip
+    from mompo_sb3.update import update_losses
+
+    target = model._target_pass(data)
+    losses, _ = update_losses(model.policy, data.observations, data.actions, data.next_observations, target,
+                              model._update_config())  # fmt: skip
     model.critic.optimizer.zero_grad()
-    losses[0].backward()
+    losses.critic_loss.backward()
     grad = th.cat([p.grad.flatten() for p in model.critic.parameters()])
-    return losses[0].item(), grad
+    return losses.critic_loss.item(), grad
 
 
 def test_bf16_critic_gives_the_fp32_loss_and_gradient_direction():
@@ -71,20 +73,23 @@ def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
         model.learn(80)  # 30 updates, 3 target updates
-    assert model._compiled_losses.active and model._compiled_target.active  # still compiled, no fallback
+    functions = model._update_functions()
+    assert functions.losses.active and functions.distributions.active  # still compiled, no fallback
     # On one batch, the compiled graphs give the eager values and gradients (fused kernels only reorder sums).
     data = model.replay_buffer.sample(32)
     gamma_n = model.gamma * (1.0 - data.dones.squeeze(-1))
     inputs = (data.next_observations, data.rewards, gamma_n, th.randn(8, 32, 1))
-    for fast, slow in zip(model._compiled_target.compiled(*inputs), model._target_distributions(*inputs), strict=True):
+    for fast, slow in zip(functions.distributions.compiled(*inputs), functions.eager_distributions(*inputs), strict=True):
         assert th.allclose(fast, slow, rtol=rtol, atol=rtol * 1e-2)
-    sampled, mean_old, stddev_old, target_probs, q_values = model._target_pass(data)
-    args = (data.observations, data.actions, data.next_observations, target_probs, q_values, sampled, mean_old,
-            stddev_old)  # fmt: skip
-    fast_losses, fast_stats = model._compiled_losses.compiled(*args)
-    slow_losses, slow_stats = model._losses(*args)
-    assert th.allclose(fast_losses, slow_losses, rtol=rtol, atol=1e-6)
-    assert th.allclose(fast_stats, slow_stats, rtol=rtol, atol=1e-6)
+    target = model._target_pass(data)
+    args = (data.observations, data.actions, data.next_observations, target)
+    fast_losses, fast_stats = functions.losses.compiled(*args)
+    slow_losses, slow_stats = functions.eager_losses(*args)
+    assert fast_losses._fields == slow_losses._fields and list(fast_stats) == list(slow_stats)
+    assert th.allclose(fast_losses.stacked(), slow_losses.stacked(), rtol=rtol, atol=1e-6)
+    for name in slow_stats:
+        assert th.allclose(fast_stats[name], slow_stats[name], rtol=rtol, atol=1e-6), name
+    fast_losses, slow_losses = fast_losses.stacked(), slow_losses.stacked()
     for fast, slow in zip(gradients(fast_losses, model), gradients(slow_losses, model), strict=True):
         if bf16:
             assert th.nn.functional.cosine_similarity(fast.flatten(), slow.flatten(), dim=0) > 0.99
@@ -94,10 +99,10 @@ def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path
     with th._dynamo.config.patch(error_on_recompile=True), warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         model.learn(30, reset_num_timesteps=False)
-    assert model._compiled_losses.active and model._compiled_target.active
+    assert model._update_functions() is functions and functions.losses.active and functions.distributions.active
     model.save(tmp_path / "compiled")
     loaded = MOMPO.load(tmp_path / "compiled", env=model.get_env())
-    assert loaded.compile_update and loaded._compiled_losses is None  # rebuilt at its first update
+    assert loaded.compile_update and loaded._update is None  # rebuilt at its first update
     obs = model.get_env().reset()
     np.testing.assert_allclose(
         model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0], rtol=1e-6
@@ -130,7 +135,7 @@ def test_compiled_update_with_dict_observations_or_a_teacher(tmp_path, dict_obs)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
         model.learn(120)
-    assert model._compiled_losses.active and model._compiled_target.active
+    assert model._update.losses.active and model._update.distributions.active
     assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
     if teachers:
         assert np.isfinite(model.logger.name_to_value["train/teacher_0/kl_q_rel"])
@@ -144,5 +149,6 @@ def test_compiled_update_with_learned_bounds_warns_and_runs_eager(tmp_path):
                   teachers=[Teacher.load(tmp_path / "teacher.zip")], **SMALL)  # fmt: skip
     with pytest.warns(UserWarning, match="learned-epsilon E-step .* runs eager"):
         model.learn(70)
-    assert model._compiled_losses is False and model._compiled_target.active  # the target pass still compiles
+    assert not hasattr(model._update.losses, "active")  # eager
+    assert model._update.distributions.active  # the target pass still compiles
     assert np.isfinite(model.logger.name_to_value["train/teacher_0/epsilon"])

@@ -214,3 +214,67 @@ def test_mstep_closed_form_equals_the_sum_over_samples():
     assert ours.item() == pytest.approx(direct.item(), rel=1e-12)
     for g, ref in zip(grads, direct_grads, strict=True):
         assert th.allclose(g, ref, rtol=1e-9, atol=1e-12)
+
+
+def test_learned_epsilon_estep_gradient_matches_finite_differences():
+    """The implicit-function gradient of the weights in the per-state bounds, checked numerically (float64).
+
+    The weights' value uses the bisected temperature, so its numerical derivative is that of the
+    exact root; 60 bisection steps make the root accurate far below the finite-difference step.
+    """
+    from mompo_sb3.losses import learned_epsilon_estep
+
+    g = th.Generator().manual_seed(0)
+    q = th.randn(2, 6, 3, generator=g, dtype=th.float64) * 2.0  # [L, N, B]
+    eps = (th.rand(3, 2, generator=g, dtype=th.float64) * 0.8 + 0.2).requires_grad_(True)  # [B, L]
+    project = th.randn(2, 6, 3, generator=g, dtype=th.float64)  # a generic scalar function of the weights
+
+    def f(epsilons):
+        return (learned_epsilon_estep(q, epsilons, iterations=60).weights * project).sum()
+
+    assert th.autograd.gradcheck(f, (eps,), eps=1e-6, atol=1e-5, rtol=1e-4)
+
+
+def brute_force_nonuniform(probs, reward, discount, atoms):
+    """The L2 projection on any increasing support: each shifted atom splits its mass between
+    its two neighbours by linear interpolation (a loop, no vectorisation)."""
+    out = np.zeros_like(probs)
+    for p, z in zip(probs, atoms, strict=True):
+        target = min(max(reward + discount * z, atoms[0]), atoms[-1])
+        j = max(k for k in range(len(atoms) - 1) if atoms[k] <= target)
+        share = (target - atoms[j]) / (atoms[j + 1] - atoms[j])
+        out[j] += p * (1 - share)
+        out[j + 1] += p * share
+    return out
+
+
+@pytest.mark.parametrize("support", [(0.0, 200.0), (-1500.0, 0.0), (-50.0, 50.0)])
+def test_nonuniform_projection_against_brute_force(support):
+    from mompo_sb3.losses import make_atoms
+
+    rng = np.random.default_rng(1)
+    atoms = make_atoms(*support, 41, "symlog").double()
+    assert bool((atoms[1:] > atoms[:-1]).all()) and atoms[0] == support[0] and atoms[-1] == support[1]
+    gaps = (atoms[1:] - atoms[:-1]).numpy()
+    assert gaps.min() < 0.05 * gaps.max()  # dense near 0, sparse far from it
+    span = support[1] - support[0]
+    for _ in range(30):
+        probs = rng.dirichlet(np.ones(41))
+        reward, discount = rng.uniform(-0.1, 0.1) * span, rng.choice([0.0, 0.99, 0.9**5, 1.0])
+        ours = categorical_l2_project(th.tensor(probs), th.tensor(reward), th.tensor(discount), atoms, uniform=False).numpy()
+        ref = brute_force_nonuniform(probs, reward, discount, atoms.numpy())
+        np.testing.assert_allclose(ours, ref, atol=1e-12)
+        clipped_mean = (probs * np.clip(reward + discount * atoms.numpy(), *support)).sum()
+        assert (ours * atoms.numpy()).sum() == pytest.approx(clipped_mean, abs=1e-9 * span)
+    # On an evenly spaced support the general path equals the O(A) uniform one.
+    even = th.linspace(-10, 10, 21, dtype=th.float64)
+    probs = th.tensor(rng.dirichlet(np.ones(21)))
+    th.testing.assert_close(categorical_l2_project(probs, th.tensor(1.3), th.tensor(0.9), even, uniform=False),
+                            categorical_l2_project(probs, th.tensor(1.3), th.tensor(0.9), even))  # fmt: skip
+
+
+def test_make_atoms_refuses_unknown_spacing():
+    from mompo_sb3.losses import make_atoms
+
+    with pytest.raises(ValueError, match="'linear' or 'symlog', got 'log'"):
+        make_atoms(0, 1, 11, "log")

@@ -53,8 +53,17 @@ def test_save_load_round_trip(tmp_path):
     obs = np.random.default_rng(0).uniform(-1, 1, (5, 3)).astype(np.float32)
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
     assert [o.epsilon for o in loaded.objectives] == [o.epsilon for o in model.objectives]
-    for name in ("actor.optimizer", "critic.optimizer", "policy.dual_optimizer"):
-        assert name in loaded._get_torch_save_params()[0]
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "m.zip") as archive:
+        assert {"actor.optimizer.pth", "critic.optimizer.pth", "policy.dual_optimizer.pth"} <= set(archive.namelist())
+    for ours, theirs in ((model.actor.optimizer, loaded.actor.optimizer), (model.critic.optimizer, loaded.critic.optimizer),
+                         (model.policy.dual_optimizer, loaded.policy.dual_optimizer)):  # fmt: skip
+        mine, other = ours.state_dict()["state"], theirs.state_dict()["state"]
+        assert mine.keys() == other.keys() and len(mine) > 0
+        for key in mine:
+            assert th.equal(mine[key]["exp_avg"], other[key]["exp_avg"])
+            assert th.equal(mine[key]["exp_avg_sq"], other[key]["exp_avg_sq"])
     assert th.equal(loaded.policy.duals.temperature_parameter, model.policy.duals.temperature_parameter)
     # get/set_parameters round trip
     fresh = small_model(seed=9)
@@ -88,7 +97,9 @@ def test_multi_env_gradient_steps_minus_one_and_callbacks(tmp_path):
     ckpt_cb = CheckpointCallback(save_freq=100, save_path=str(tmp_path / "ckpt"), name_prefix="mompo")
     model.learn(400, callback=[eval_cb, ckpt_cb])
     assert model.num_timesteps == 400
-    assert model._n_updates == (400 - 50) // 8 * 8 or model._n_updates > 100  # 8 transitions per round
+    # Rounds of 4 vec steps x 2 envs = 8 transitions; gradient_steps=-1: 8 updates per round once
+    # num_timesteps > learning_starts (50), i.e. from the 7th round (56 steps) to the 50th.
+    assert model._n_updates == (50 - 6) * 8
     assert (tmp_path / "eval" / "evaluations.npz").exists()
     assert list((tmp_path / "ckpt").glob("mompo_*_steps.zip"))
     mean_return, _ = evaluate_policy(model, vec, n_eval_episodes=2)
@@ -212,6 +223,7 @@ def test_custom_value_objective_is_logged_by_name():
 
 
 # ------------------------------------------------------------------ learning
+@pytest.mark.slow
 def test_learns_pendulum():
     """CI-sized learning check: Pendulum-v1 mean return >= -300 after 6k steps."""
     th.set_num_threads(2)
@@ -223,3 +235,33 @@ def test_learns_pendulum():
     mean_return, std_return = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
     print(f"Pendulum-v1 after 6000 steps: {mean_return:.1f} +- {std_return:.1f}")
     assert mean_return >= -300
+
+
+def test_multi_reward_buffer_task_column_equals_sb3_n_step_buffer():
+    """Column 0 of MultiRewardReplayBuffer's n-step returns is SB3's NStepReplayBuffer's, transition for transition."""
+    from stable_baselines3.common.buffers import NStepReplayBuffer
+
+    from mompo_sb3.buffers import MultiRewardReplayBuffer
+
+    obs_space, act_space = spaces.Box(-1, 1, (3,), np.float32), spaces.Box(-1, 1, (1,), np.float32)
+    ours = MultiRewardReplayBuffer(200, obs_space, act_space, n_envs=2, n_vector_rewards=2, n_steps=4, gamma=0.9)
+    theirs = NStepReplayBuffer(200, obs_space, act_space, n_envs=2, n_steps=4, gamma=0.9)
+    rng = np.random.default_rng(0)
+    for _ in range(50):  # episodes of random length, some ended by timeouts
+        obs, next_obs = rng.normal(size=(2, 3)).astype(np.float32), rng.normal(size=(2, 3)).astype(np.float32)
+        action, reward = rng.uniform(-1, 1, (2, 1)).astype(np.float32), rng.normal(size=2).astype(np.float32)
+        done = rng.random(2) < 0.15
+        infos = [{"vector_reward": rng.normal(size=2), "TimeLimit.truncated": bool(d and rng.random() < 0.5)} for d in done]
+        ours.add(obs, next_obs, action, reward, done, infos)
+        theirs.add(obs, next_obs, action, reward, done, infos)
+    batch_inds = np.arange(50)  # every stored transition, the last ones included
+    np.random.seed(3)
+    a = ours._get_samples(batch_inds)
+    np.random.seed(3)  # the same env indices
+    b = theirs._get_samples(batch_inds)
+    assert a.rewards.shape == (50, 3)
+    th.testing.assert_close(a.rewards[:, :1], b.rewards, rtol=1e-6, atol=1e-6)
+    th.testing.assert_close(a.discounts, b.discounts)
+    th.testing.assert_close(a.dones, b.dones)
+    th.testing.assert_close(a.next_observations, b.next_observations)
+    assert not th.equal(a.rewards[:, 1], a.rewards[:, 0])  # the vector columns are their own streams

@@ -26,9 +26,16 @@ def test_bf16_model_refreshes_its_snapshot_at_target_updates():
     model = MOMPO("MlpPolicy", "Pendulum-v1", bf16_target=True, learning_starts=50, batch_size=32, train_freq=1,
                   n_action_samples=4, target_update_period=10, seed=0,
                   policy_kwargs=dict(net_arch=dict(pi=[16], qf=[16])))  # fmt: skip
-    model.learn(120)
+    model.learn(110)  # 60 updates: the last one is a target update
+    assert model._n_updates % 10 == 0
     snapshot = model._low_precision_target
     assert snapshot is not None
+    assert th.equal(model.critic_target.torso[0].weight, model.critic.torso[0].weight)
     w_features = model.critic_target.torso[0].weight[:, :3].t()
     assert th.allclose(snapshot.weights[0][0].float(), w_features, atol=1e-2)
-    assert th.equal(model.critic_target.torso[0].weight, model.critic.torso[0].weight) or model._n_updates % 10 != 0
+    model.train(gradient_steps=5, batch_size=32)  # the online critic moves on, the snapshot does not
+    assert not th.equal(model.critic_target.torso[0].weight, model.critic.torso[0].weight)
+    assert th.equal(snapshot.weights[0][0].float(), w_features.to(th.bfloat16).float())
+    model.train(gradient_steps=5, batch_size=32)  # a target update refreshes it
+    w_features = model.critic_target.torso[0].weight[:, :3].t()
+    assert th.equal(snapshot.weights[0][0], w_features.to(th.bfloat16))

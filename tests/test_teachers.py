@@ -13,15 +13,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from helpers import SMALL
 from stable_baselines3 import PPO, SAC, TD3
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, SwitchingTeacher, Teacher, TeacherLoadError
 from mompo_sb3.losses import learned_epsilon_estep, learned_epsilon_objective
 from mompo_sb3.teachers import TeacherObjective
-
-SMALL = dict(policy_kwargs=dict(net_arch=dict(pi=[32, 32], qf=[32, 32])), learning_starts=50, batch_size=32,
-             buffer_size=5000, train_freq=1, n_action_samples=8, target_update_period=10)  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -128,10 +126,15 @@ def test_vecnormalize_statistics(zips):
     obs = th.randn(8, 3)
     plain = teacher.log_prob(obs * 2 + 1, th.zeros(8, 1))
     teacher.with_vecnormalize(np.ones(3), np.full(3, 4.0 - 1e-8), clip_obs=100.0)
-    assert th.allclose(teacher.log_prob(obs * 2 + 1, th.zeros(8, 1)), teacher.log_prob(obs * 2 + 1, th.zeros(8, 1)))
+    # (obs * 2 + 1 - mean 1) / sqrt(var 4) = obs: the normalised teacher sees the raw teacher's inputs.
     normalised = Teacher.load(zips["mompo"][0]).log_prob(obs, th.zeros(8, 1))
     assert th.allclose(teacher.log_prob(obs * 2 + 1, th.zeros(8, 1)), normalised, atol=1e-5)
     assert not th.allclose(plain, normalised)
+    # clip_obs bounds the normalised observation, as VecNormalize does.
+    teacher.with_vecnormalize(np.zeros(3), np.ones(3) - 1e-8, clip_obs=0.5)
+    huge = th.full((8, 3), 50.0)
+    clipped = Teacher.load(zips["mompo"][0]).log_prob(th.full((8, 3), 0.5), th.zeros(8, 1))
+    assert th.allclose(teacher.log_prob(huge, th.zeros(8, 1)), clipped, atol=1e-5)
     with pytest.raises(ValueError, match="shapes"):
         teacher.with_vecnormalize(np.zeros(2), np.ones(2))
 

@@ -1,0 +1,121 @@
+"""Named configurations of MOMPO: the paper's, and one for learning the humanoid on a small budget.
+
+``MOMPO.preset("small-budget", "MlpPolicy", "mompo/humanoid-stand-v0")`` builds the agent and
+its environment in one word; any keyword argument passed beside it wins over the preset's.
+Each lever of ``small-budget`` stands alone (a keyword argument of ``MOMPO``, its policy or the
+suite's environments) and its effect is measured in ``docs/benchmarks.md``:
+
+| lever | setting | why (``docs/humanoid.md``) |
+|---|---|---|
+| observation normalisation | ``policy_kwargs.normalize_observations=True`` | running mean/var inside the model |
+| critic support fitted to the rewards | ``v_min=0``, ``v_max=action_repeat / (1 - gamma)``, 101 atoms, ``atom_spacing="symlog"`` (gaps of 0.001 near 0, ~10% apart above 1) | resolves small early returns |
+| critic that encodes the state once | ``policy_kwargs.critic_encoder`` (2 residual LayerNorm blocks, width 256), head ``qf=[256]`` | the B x N target pairs cost a small head each |
+| replay ratio | ``train_freq=2``: one update per 2 agent steps (0.25 per control step with action repeat 2), what 2 cores afford for 1M control steps in 2 hours | |
+| action repeat | env ``action_repeat=2`` | half the decisions per episode |
+| speed | ``bf16_target``, ``bf16_critic``, ``compile_update`` | the update's cost |
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from mompo_sb3.runtime import FAST_OPTIONS
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named MOMPO configuration.
+
+    :param kwargs: MOMPO keyword arguments (``policy_kwargs`` among them).
+    :param env_kwargs: options of the suite's environments (``mompo/...`` ids) the preset expects.
+    :param fit_support: set ``v_min=0, v_max=action_repeat / (1 - gamma)`` from the suite's
+        rewards in [0, 1] per control step (other envs must be given ``v_min``/``v_max``).
+    """
+
+    name: str
+    description: str
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    fit_support: bool = False
+
+
+PRESETS: dict[str, Preset] = {
+    "paper": Preset("paper", "The paper's settings (MOMPO's defaults)."),
+    "small-budget": Preset(
+        "small-budget",
+        "Humanoid on two CPU cores: normalised observations, a state-encoding residual critic with a fitted "
+        "support, one update per agent step, action repeat 2, the fast bf16/compiled update.",
+        kwargs={
+            "policy_kwargs": {
+                "normalize_observations": True,
+                "atom_spacing": "symlog",
+                "critic_encoder": {"width": 256, "blocks": 2, "expansion": 4},
+                "net_arch": {"pi": [256, 256, 256], "qf": [256]},
+            },
+            "n_atoms": 101,
+            "train_freq": 2,
+            "gradient_steps": 1,
+            "learning_starts": 5000,
+            **FAST_OPTIONS,
+        },
+        env_kwargs={"action_repeat": 2},
+        fit_support=True,
+    ),
+}
+
+
+def get_preset(name: str) -> Preset:
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ValueError(f"unknown MOMPO preset {name!r}; known presets: {sorted(PRESETS)}")
+    return PRESETS[name]
+
+
+def build_preset_kwargs(name: str, env: Any, env_kwargs: Mapping[str, Any] | None, overrides: Mapping[str, Any]):
+    """(MOMPO keyword arguments, env) for a preset, with ``overrides`` winning (policy_kwargs merged)."""
+    preset = get_preset(name)
+    kwargs = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in preset.kwargs.items()}
+    overrides = dict(overrides)
+    if "policy_kwargs" in overrides:
+        kwargs["policy_kwargs"] = {**kwargs.get("policy_kwargs", {}), **(overrides.pop("policy_kwargs") or {})}
+    kwargs.update(overrides)
+    is_suite_id = isinstance(env, str) and env.startswith("mompo/")
+    if is_suite_id:
+        import gymnasium as gym
+
+        import mompo_envs  # noqa: F401  (registers the ids)
+
+        options = {**preset.env_kwargs, **(env_kwargs or {})}
+        env = gym.make(env, **options)
+    elif env_kwargs:
+        raise ValueError(
+            f"env_kwargs={dict(env_kwargs)!r} apply to the suite's ids ('mompo/...') only; got env {env!r}: make the env yourself"
+        )
+    if preset.fit_support and not {"v_min", "v_max"} <= set(kwargs):
+        repeat = _action_repeat(env)
+        if repeat is None:
+            raise ValueError(
+                f"preset {name!r} fits the critic support to the suite's rewards ([0, 1] per control step); for env {env!r} "
+                "pass v_min and v_max (about min and max reward / (1 - gamma))"
+            )
+        gamma = float(kwargs.get("gamma", 0.99))  # type: ignore[arg-type]
+        kwargs.setdefault("v_min", 0.0)
+        kwargs.setdefault("v_max", repeat / (1.0 - gamma))
+    return kwargs, env
+
+
+def _action_repeat(env: Any) -> int | None:
+    """The action repeat of a suite env (a Gymnasium env or a VecEnv of them), None for other envs."""
+    from mompo_envs import DmControlEnv
+
+    if hasattr(env, "get_attr"):  # a VecEnv
+        try:
+            env = env.envs[0] if hasattr(env, "envs") else None
+        except Exception:
+            return None
+    unwrapped = getattr(env, "unwrapped", None)
+    return int(unwrapped.action_repeat) if isinstance(unwrapped, DmControlEnv) else None
+
+
+__all__ = ["PRESETS", "Preset", "build_preset_kwargs", "get_preset"]
