@@ -10,8 +10,8 @@ over 10 episodes at the end. Prints a table and writes ``--out`` (CSV).
 
 from __future__ import annotations
 
-import argparse
 import csv
+import dataclasses
 import time
 from pathlib import Path
 
@@ -20,7 +20,7 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from mompo_sb3 import MOMPO
+from mompo_sb3 import MOMPO, cli
 from mompo_sb3.runtime import SPEED_VARIANTS
 
 
@@ -37,14 +37,18 @@ def run(seed: int, steps: int, variant: str) -> tuple[float, float]:
     return float(mean), elapsed
 
 
+@dataclasses.dataclass
+class Args:
+    seeds: int = 3
+    steps: int = 6000
+    threads: int = 2
+    variants: list[str] = dataclasses.field(default_factory=lambda: list(SPEED_VARIANTS),
+                                            metadata={"choices": list(SPEED_VARIANTS)})  # fmt: skip
+    out: Path = Path("outputs/bf16_learning.csv")
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--steps", type=int, default=6000)
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--variants", nargs="+", choices=list(SPEED_VARIANTS), default=list(SPEED_VARIANTS))
-    parser.add_argument("--out", type=Path, default=Path("docs/results/bf16_learning.csv"))
-    args = parser.parse_args()
+    args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
     rows = []
     for seed in range(args.seeds):

@@ -10,7 +10,7 @@ The two are timed in alternating rounds and the median per-round rate is reporte
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import statistics
 import time
 
@@ -19,6 +19,7 @@ import numpy as np
 from dm_control import suite
 
 import mompo_envs  # noqa: F401  (registers the ids)
+from mompo_sb3 import cli
 
 TASKS = {
     "humanoid": ("mompo/humanoid-stand-v0", "humanoid", "stand", 1.25),
@@ -50,14 +51,17 @@ def time_dm_control(domain: str, task: str, actions: np.ndarray) -> float:
     return len(actions) / elapsed
 
 
+@dataclasses.dataclass
+class Args:
+    steps: int = dataclasses.field(default=20_000, metadata={"help": "env steps per round (>= 5000)"})
+    rounds: int = dataclasses.field(default=5, metadata={"help": "alternating timing rounds per env"})
+    tasks: list[str] = dataclasses.field(default_factory=lambda: list(TASKS), metadata={"choices": list(TASKS)})
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=20_000, help="env steps per round (>= 5000)")
-    parser.add_argument("--rounds", type=int, default=5, help="alternating timing rounds per env")
-    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
-    args = parser.parse_args()
+    args = cli.parse_args(Args, __doc__)
     if args.steps < 5000:
-        parser.error(f"--steps must be >= 5000, got {args.steps}")
+        raise SystemExit(f"--steps must be >= 5000, got {args.steps}")
     rng = np.random.default_rng(0)
     ok = True
     print(f"{'task':<12}{'ours steps/s':>14}{'dm_control':>14}{'ratio':>8}{'target':>8}")

@@ -9,8 +9,8 @@ return of each variant and seed.
 
 from __future__ import annotations
 
-import argparse
 import csv
+import dataclasses
 import statistics
 import time
 from pathlib import Path
@@ -19,7 +19,7 @@ import gymnasium as gym
 import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from mompo_sb3 import MOMPO
+from mompo_sb3 import MOMPO, cli
 
 BASE = dict(learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1, v_min=-1500.0, v_max=0.0, learning_rate=3e-4)
 ARCH = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
@@ -35,15 +35,18 @@ VARIANTS = {
 }
 
 
+@dataclasses.dataclass
+class Args:
+    env: str = "Pendulum-v1"
+    steps: int = 6000
+    seeds: list[int] = dataclasses.field(default_factory=lambda: [0])
+    variants: list[str] = dataclasses.field(default_factory=lambda: list(VARIANTS), metadata={"choices": list(VARIANTS)})
+    threads: int = 1
+    out: Path = Path("outputs/preset_ablation.csv")
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="Pendulum-v1")
-    parser.add_argument("--steps", type=int, default=6000)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
-    parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", type=Path, default=Path("outputs/preset_ablation.csv"))
-    args = parser.parse_args()
+    args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     rows = []

@@ -13,7 +13,7 @@ still 8 transitions per update). Variants: ``fp32`` (the defaults), ``bf16-targe
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import time
 
 import torch as th
@@ -21,7 +21,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 import mompo_envs  # noqa: F401
-from mompo_sb3 import MOMPO
+from mompo_sb3 import MOMPO, cli
 from mompo_sb3.runtime import SPEED_VARIANTS
 
 
@@ -47,17 +47,19 @@ def measure(n_envs: int, steps: int, variant: str, warmup: int) -> float:
     return (model.num_timesteps - timer.start_steps) / (time.perf_counter() - timer.start)
 
 
+@dataclasses.dataclass
+class Args:
+    steps: int = dataclasses.field(default=6000, metadata={"help": "timed env steps after the warm-up"})
+    warmup: int = dataclasses.field(default=2000, metadata={"help": "untimed steps (replay warm-up, compilation)"})
+    n_envs: list[int] = dataclasses.field(default_factory=lambda: [1, 4])
+    threads: int = 2
+    variants: list[str] = dataclasses.field(default_factory=lambda: ["fp32", "bf16-target", "bf16-all-compiled"],
+                                            metadata={"choices": list(SPEED_VARIANTS)})  # fmt: skip
+    target: float = dataclasses.field(default=400.0, metadata={"help": "target env steps/s"})
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=6000, help="timed env steps after the warm-up")
-    parser.add_argument("--warmup", type=int, default=2000, help="untimed steps (replay warm-up, compilation)")
-    parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 4])
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument(
-        "--variants", nargs="+", choices=list(SPEED_VARIANTS), default=["fp32", "bf16-target", "bf16-all-compiled"]
-    )
-    parser.add_argument("--target", type=float, default=400.0, help="target env steps/s")
-    args = parser.parse_args()
+    args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
     print(f"{'n_envs':>6} {'variant':>12} {'env steps/s':>12}")
     for n_envs in args.n_envs:

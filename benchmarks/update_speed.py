@@ -20,7 +20,7 @@ the median of the paired ratios (with their range), the times the medians of the
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import statistics
 import time
 
@@ -30,7 +30,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import SAC
 
-from mompo_sb3 import MOMPO, ValueObjective
+from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
 from mompo_sb3.runtime import SPEED_VARIANTS, tune_allocator
@@ -83,19 +83,30 @@ def time_updates(model, updates: int) -> float:
     return (time.perf_counter() - start) / updates
 
 
+@dataclasses.dataclass
+class Args:
+    threads: int = 2
+    updates: int = dataclasses.field(default=20, metadata={"help": "updates per timing round"})
+    rounds: int = 7
+    target: float = dataclasses.field(default=0.75, metadata={"help": "target ratio MOMPO / SAC"})
+    allocator: str = dataclasses.field(
+        default="tuned",
+        metadata={
+            "choices": ["tuned", "default"],
+            "help": (
+                "tuned: mompo_sb3.runtime.tune_allocator() before anything (SAC benefits too); default: glibc's defaults for both"
+            ),
+        },
+    )
+    verbose: bool = dataclasses.field(default=False, metadata={"help": "print every round's time"})
+    variants: list[str] | None = dataclasses.field(
+        default=None, metadata={"help": "MOMPO variants (default: the paper's four)"}
+    )
+    target_ms: float | None = dataclasses.field(default=None, metadata={"help": "also report each variant against this ms"})
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--updates", type=int, default=20, help="updates per timing round")
-    parser.add_argument("--rounds", type=int, default=7)
-    parser.add_argument("--target", type=float, default=0.75, help="target ratio MOMPO / SAC")
-    parser.add_argument("--allocator", choices=["tuned", "default"], default="tuned",
-                        help="tuned: mompo_sb3.runtime.tune_allocator() before anything (SAC benefits too); "
-                        "default: glibc's defaults for both")  # fmt: skip
-    parser.add_argument("--verbose", action="store_true", help="print every round's time")
-    parser.add_argument("--variants", nargs="+", default=None, help="MOMPO variants to time (default: the paper's four)")
-    parser.add_argument("--target-ms", type=float, default=None, help="also report each variant against this ms/update")
-    args = parser.parse_args()
+    args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
     if args.allocator == "tuned":
         tune_allocator()
@@ -108,7 +119,7 @@ def main() -> None:
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)
     if unknown:
-        parser.error(f"unknown variants {sorted(unknown)}; choose from {sorted([*settings, *presets])}")
+        raise SystemExit(f"unknown variants {sorted(unknown)}; choose from {sorted([*settings, *presets])}")
     common = dict(buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
                   tune_allocator=args.allocator == "tuned")  # fmt: skip
     variants = {

@@ -18,8 +18,8 @@ multi-objective task, each objective's return), curve.png and summary.md.
 
 from __future__ import annotations
 
-import argparse
 import csv
+import dataclasses
 from pathlib import Path
 
 import gymnasium as gym
@@ -28,7 +28,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 import mompo_envs  # noqa: F401
-from mompo_sb3 import MOMPO
+from mompo_sb3 import MOMPO, cli
 from mompo_sb3.runtime import FAST_OPTIONS
 
 SMALL_NETS = dict(net_arch=dict(pi=[256, 256], qf=[256, 256]))
@@ -79,20 +79,25 @@ class CurveRecorder(BaseCallback):
         return True
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("task", choices=["point_mass-origin", "mo-hopper-2obj"])
-    parser.add_argument("--steps", type=int, default=60_000)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--eval-every", type=int, default=5000)
-    parser.add_argument("--eval-episodes", type=int, default=5)
-    parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument(
-        "--out", type=Path, default=Path("outputs/learning_check"), help="(copy into docs/results deliberately)"
+@dataclasses.dataclass
+class Args:
+    task: str = dataclasses.field(metadata={"positional": True, "choices": ["point_mass-origin", "mo-hopper-2obj"]})
+    steps: int = 60_000
+    seed: int = 0
+    eval_every: int = 5000
+    eval_episodes: int = 5
+    threads: int = 1
+    out: Path = dataclasses.field(
+        default=Path("outputs/learning_check"), metadata={"help": "(copy into docs/results deliberately)"}
     )
-    parser.add_argument("--fast", action="store_true", help="bf16_target, bf16_critic and compile_update")
-    parser.add_argument("--plot-only", action="store_true", help="redraw curve.png/summary.md from an existing curve.csv")
-    args = parser.parse_args()
+    fast: bool = dataclasses.field(default=False, metadata={"help": "bf16_target, bf16_critic and compile_update"})
+    plot_only: bool = dataclasses.field(
+        default=False, metadata={"help": "redraw curve.png/summary.md from an existing curve.csv"}
+    )
+
+
+def main() -> None:
+    args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
     out = args.out / (args.task + ("-fast" if args.fast else ""))
     out.mkdir(parents=True, exist_ok=True)

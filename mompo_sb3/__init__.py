@@ -3,20 +3,32 @@
 from mompo_sb3.losses import categorical_l2_project, mstep_loss, per_state_temperature, temperature_dual
 from mompo_sb3.mompo import MOMPO, NonFiniteError
 from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
-from mompo_sb3.policies import MlpPolicy, MOMPOPolicy, MultiInputMOMPOPolicy, MultiInputPolicy
+from mompo_sb3.policies import (
+    CnnMOMPOPolicy,
+    CnnPolicy,
+    MlpPolicy,
+    MOMPOPolicy,
+    MultiInputMOMPOPolicy,
+    MultiInputPolicy,
+)
+from mompo_sb3.presets import PRESETS, Preset
 from mompo_sb3.teachers import SwitchingTeacher, Teacher, TeacherLoadError, TeacherObjective
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "MOMPO",
+    "PRESETS",
     "ActionPenalty",
+    "CnnMOMPOPolicy",
+    "CnnPolicy",
     "MOMPOPolicy",
     "MlpPolicy",
     "MultiInputMOMPOPolicy",
     "MultiInputPolicy",
     "NonFiniteError",
     "Objective",
+    "Preset",
     "RewardObjective",
     "SwitchingTeacher",
     "Teacher",

@@ -15,7 +15,7 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
-from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
 
 from mompo_sb3 import runtime, update
 from mompo_sb3.buffers import MultiRewardReplayBuffer
@@ -23,6 +23,7 @@ from mompo_sb3.losses import DUAL_PARAMETER_FLOOR
 from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, ValueObjective
 from mompo_sb3.policies import (
     AutocastCritic,
+    CnnMOMPOPolicy,
     DistributionalCritic,
     EncodedCritic,
     GaussianActor,
@@ -134,6 +135,7 @@ class MOMPO(OffPolicyAlgorithm):
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MOMPOPolicy,
         "MultiInputPolicy": MultiInputMOMPOPolicy,
+        "CnnPolicy": CnnMOMPOPolicy,
     }
     policy: MOMPOPolicy
     actor: GaussianActor
@@ -374,6 +376,10 @@ class MOMPO(OffPolicyAlgorithm):
                         p_target.copy_(p)
                 else:
                     polyak_update(online.parameters(), target.parameters(), self.tau)
+                # Running statistics (BatchNorm) are copied, not averaged, as SAC and TD3 do.
+                online_stats = get_parameters_by_name(online, ["running_"])
+                if online_stats:
+                    polyak_update(online_stats, get_parameters_by_name(target, ["running_"]), 1.0)
         if self._low_precision_target is not None:
             self._low_precision_target.refresh()
 

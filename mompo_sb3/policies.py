@@ -14,7 +14,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 from torch.nn import functional as F
@@ -41,7 +41,10 @@ def check_critic_and_duals(v_min: float, v_max: float, n_atoms: int, init_temper
 def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int]) -> nn.Sequential:
     """Linear -> LayerNorm -> tanh, then Linear -> ELU for each further size (the paper's torso)."""
     if not sizes:
-        raise ValueError("a network needs at least one hidden layer")
+        raise ValueError(
+            "MOMPO's networks need at least one hidden layer (net_arch=[] is refused: the paper's first layer is "
+            "Linear -> LayerNorm -> tanh); pass e.g. net_arch=[64]"
+        )
     layers: list[nn.Module] = [nn.Linear(input_dim, sizes[0]), nn.LayerNorm(sizes[0]), nn.Tanh()]
     for prev, size in zip(sizes[:-1], sizes[1:], strict=True):
         layers += [nn.Linear(prev, size), nn.ELU()]
@@ -391,7 +394,8 @@ class MOMPOPolicy(BasePolicy):
     """Policy, critic, their hard-copied targets and the duals of MO-MPO.
 
     :param net_arch: ``dict(pi=[...], qf=[...])`` or one list for both. Default: the paper's
-        policy (256, 256, 256) and critic (512, 512, 256).
+        policy (256, 256, 256) and critic (512, 512, 256). Each needs at least one layer (SB3's
+        ``net_arch=[]``, linear networks, is refused: the first layer is Linear -> LayerNorm -> tanh).
     :param n_reward_heads: critic heads (one per reward objective); set by ``MOMPO``.
     :param n_objectives: number of temperatures; set by ``MOMPO``.
     :param n_atoms, v_min, v_max: categorical support of the critic.
@@ -507,7 +511,9 @@ class MOMPOPolicy(BasePolicy):
         self.register_buffer(
             "atoms", make_atoms(self.v_min, self.v_max, self.n_atoms, self.atom_spacing, self.atom_scale), persistent=False
         )
-        low, high = th.as_tensor(action_space.low, dtype=th.float32), th.as_tensor(action_space.high, dtype=th.float32)
+        # Flattened, as SB3's replay buffers store actions: a Box of shape (2, 2) is 4 action dimensions.
+        low = th.as_tensor(action_space.low, dtype=th.float32).reshape(-1)
+        high = th.as_tensor(action_space.high, dtype=th.float32).reshape(-1)
         self.register_buffer("action_low", low, persistent=False)
         self.register_buffer("action_high", high, persistent=False)
         self._build(lr_schedule)
@@ -581,6 +587,10 @@ class MOMPOPolicy(BasePolicy):
             critic_encoder=self.critic_encoder,
             features_extractor_class=self.features_extractor_class,
             features_extractor_kwargs=self.features_extractor_kwargs,
+            lr_schedule=self._dummy_schedule,  # as SAC's policy: not needed to load the policy alone
+            optimizer_class=self.optimizer_class,
+            optimizer_kwargs=self.optimizer_kwargs,
+            normalize_images=self.normalize_images,
             **self.dual_kwargs,
         )
         return data
@@ -636,5 +646,14 @@ class MultiInputMOMPOPolicy(MOMPOPolicy):
         super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)  # type: ignore[misc]
 
 
+class CnnMOMPOPolicy(MOMPOPolicy):
+    """MOMPOPolicy for image observations (SB3's NatureCNN features extractor), as SB3's ``CnnPolicy``."""
+
+    def __init__(self, *args: Any, features_extractor_class: type[BaseFeaturesExtractor] = NatureCNN,
+                 **kwargs: Any) -> None:  # fmt: skip
+        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)  # type: ignore[misc]
+
+
 MlpPolicy = MOMPOPolicy
+CnnPolicy = CnnMOMPOPolicy
 MultiInputPolicy = MultiInputMOMPOPolicy

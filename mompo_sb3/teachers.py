@@ -519,8 +519,8 @@ class TeacherObjective(ValueObjective):
 
     def bind(self, observation_space: spaces.Space, action_space: spaces.Box) -> None:
         self.teacher.check_spaces(observation_space, action_space, self.name)
-        self.action_low = th.as_tensor(action_space.low, dtype=th.float32)
-        self.action_high = th.as_tensor(action_space.high, dtype=th.float32)
+        self.action_low = th.as_tensor(action_space.low, dtype=th.float32).reshape(-1)
+        self.action_high = th.as_tensor(action_space.high, dtype=th.float32).reshape(-1)
 
     def to(self, device) -> TeacherObjective:
         self.teacher.to(device)

@@ -30,8 +30,12 @@ N_MUTATIONS = 240  # per source file kind, data and weights together
 def sources(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzz")
     models = {
-        "mompo": MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **{**SMALL, "policy_kwargs": dict(
-            net_arch=dict(pi=[16, 16], qf=[16]), normalize_observations=True)}),  # fmt: skip
+        "mompo": MOMPO(
+            "MlpPolicy",
+            "Pendulum-v1",
+            seed=0,
+            **{**SMALL, "policy_kwargs": dict(net_arch=dict(pi=[16, 16], qf=[16]), normalize_observations=True)},
+        ),  # fmt: skip
         "sac": SAC("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[16, 16]), seed=0),
         "ppo": PPO("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[16, 16]), n_steps=64, seed=0),
     }

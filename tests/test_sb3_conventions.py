@@ -1,0 +1,108 @@
+"""SB3's conventions for off-policy algorithms, as SB3 tests SAC and TD3 with them."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from helpers import SMALL
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, NatureCNN
+
+from mompo_sb3 import MOMPO, MOMPOPolicy
+
+
+def test_policy_saved_alone_loads_back_with_equal_predictions(tmp_path):
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **{**SMALL, "policy_kwargs": dict(
+        net_arch=dict(pi=[16], qf=[16]), optimizer_kwargs=dict(weight_decay=1e-3))})  # fmt: skip
+    model.learn(80)
+    model.policy.save(tmp_path / "policy.pth")
+    policy = MOMPOPolicy.load(tmp_path / "policy.pth")
+    obs = np.random.default_rng(0).uniform(-1, 1, (6, 3)).astype(np.float32)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], policy.predict(obs, deterministic=True)[0])
+    assert policy.actor.optimizer.param_groups[0]["weight_decay"] == 1e-3  # optimizer kwargs kept
+    assert isinstance(policy.actor.optimizer, th.optim.Adam)
+
+
+class BatchNormExtractor(BaseFeaturesExtractor):
+    def __init__(self, observation_space: spaces.Box) -> None:
+        super().__init__(observation_space, features_dim=8)
+        self.net = th.nn.Sequential(th.nn.Linear(observation_space.shape[0], 8), th.nn.BatchNorm1d(8))
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return self.net(observations)
+
+
+def test_batch_norm_statistics_reach_the_targets():
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **{**SMALL, "target_update_period": 1000, "policy_kwargs": dict(
+        net_arch=dict(pi=[16], qf=[16]), features_extractor_class=BatchNormExtractor)})  # fmt: skip
+    model.learn(100)  # 50 updates, no target update yet
+    online = model.policy.critic_features_extractor.net[1]
+    target = model.policy.critic_features_extractor_target.net[1]
+    assert not th.equal(online.running_mean, target.running_mean)  # the online statistics moved
+    model._update_targets()
+    for a, b in ((online, target), (model.policy.actor_features_extractor.net[1],
+                                    model.policy.actor_features_extractor_target.net[1])):  # fmt: skip
+        assert th.equal(a.running_mean, b.running_mean) and th.equal(a.running_var, b.running_var)
+    # Polyak targets average the weights but copy the statistics (as SAC).
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, tau=0.1, **{**SMALL, "target_update_period": 1000, "policy_kwargs":
+                  dict(net_arch=dict(pi=[16], qf=[16]), features_extractor_class=BatchNormExtractor)})  # fmt: skip
+    model.learn(100)
+    model._update_targets()
+    online = model.policy.critic_features_extractor.net[1]
+    target = model.policy.critic_features_extractor_target.net[1]
+    assert th.equal(online.running_mean, target.running_mean)
+    assert not th.equal(model.policy.critic.logits.weight, model.policy.critic_target.logits.weight)
+
+
+class MatrixActionEnv(gym.Env):
+    """Actions of shape (2, 2); the reward prefers a = [[0.5, -0.5], [0.2, 0.0]]."""
+
+    observation_space = spaces.Box(-1, 1, (3,), np.float32)
+    action_space = spaces.Box(-1, 1, (2, 2), np.float32)
+    best = np.array([[0.5, -0.5], [0.2, 0.0]], np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        assert action.shape == (2, 2), action.shape
+        self.t += 1
+        return self.observation_space.sample(), -float(np.abs(action - self.best).sum()), False, self.t >= 50, {}
+
+
+def test_multidimensional_box_actions_through_predict_and_learn():
+    model = MOMPO("MlpPolicy", MatrixActionEnv(), seed=0, v_min=-400.0, v_max=0.0, **SMALL)
+    obs = np.zeros(3, np.float32)
+    assert model.predict(obs)[0].shape == (2, 2)
+    for n in (1, 2, 3):
+        assert model.predict(np.zeros((n, 3), np.float32))[0].shape == (n, 2, 2)
+    model.learn(400)
+    assert model._n_updates > 300
+
+
+def test_cnn_policy_alias_uses_nature_cnn():
+    class ImageEnv(gym.Env):
+        observation_space = spaces.Box(0, 255, (36, 36, 3), np.uint8)
+        action_space = spaces.Box(-1, 1, (2,), np.float32)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return self.observation_space.sample(), {}
+
+        def step(self, action):
+            return self.observation_space.sample(), 0.0, False, False, {}
+
+    model = MOMPO("CnnPolicy", ImageEnv(), n_steps=1, buffer_size=500, learning_starts=20, batch_size=8,
+                  n_action_samples=4, policy_kwargs=dict(net_arch=dict(pi=[16], qf=[16])))  # fmt: skip
+    assert isinstance(model.policy.actor_features_extractor, NatureCNN)
+    model.learn(30)
+    assert model._n_updates > 0
+
+
+def test_empty_net_arch_is_refused_with_the_reason():
+    with pytest.raises(ValueError, match=r"net_arch=\[\] is refused"):
+        MOMPO("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[]))
