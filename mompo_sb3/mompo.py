@@ -90,7 +90,8 @@ class MOMPO(OffPolicyAlgorithm):
         ``-||a - clip(a)||`` (acme's default 1e-3; ``None`` disables it).
     :param value_objectives: extra :class:`~mompo_sb3.objectives.ValueObjective` (e.g. teachers).
     :param teachers: frozen teacher policies (:class:`~mompo_sb3.teachers.Teacher`,
-        :class:`~mompo_sb3.teachers.SwitchingTeacher`, or paths of SB3 zips), a list (named
+        :class:`~mompo_sb3.teachers.SwitchingTeacher`, paths of SB3 zips, or names of shipped
+        teachers such as ``"point_mass-line-x"``), a list (named
         ``teacher_0``, ...) or a mapping name -> teacher. Each becomes the value objective
         ``Q_T = log pi_T(a|s)`` with its own bound and temperature (parallel composition).
     :param teacher_epsilon: one bound for all teachers, one per teacher, or ``"learned"``: the

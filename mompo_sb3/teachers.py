@@ -539,6 +539,20 @@ class TeacherObjective(ValueObjective):
                 "teacher": self.teacher.describe()}  # fmt: skip
 
 
+def _resolve_teacher_path(teacher: str | Path) -> Path:
+    """A file path, or the name of a shipped teacher (``mompo_teachers.available()``)."""
+    candidate = Path(teacher)
+    if candidate.exists() or candidate.with_suffix(".zip").exists():
+        return candidate
+    import mompo_teachers
+
+    if isinstance(teacher, str) and teacher in mompo_teachers.available():
+        return mompo_teachers.path(teacher)
+    raise FileNotFoundError(
+        f"teacher {str(teacher)!r} is neither a file nor a shipped teacher; shipped: {mompo_teachers.available()}"
+    )
+
+
 def build_teacher_objectives(teachers, teacher_epsilon) -> list[TeacherObjective]:
     """Teacher objectives from MOMPO's ``teachers`` / ``teacher_epsilon`` arguments."""
     if isinstance(teachers, dict):
@@ -558,7 +572,7 @@ def build_teacher_objectives(teachers, teacher_epsilon) -> list[TeacherObjective
     objectives = []
     for (name, teacher), bound in zip(named, bounds, strict=True):
         if isinstance(teacher, (str, Path)):
-            teacher = Teacher.load(teacher)
+            teacher = Teacher.load(_resolve_teacher_path(teacher))
         if not isinstance(teacher, (Teacher, SwitchingTeacher)):
             raise TypeError(f"teacher {name!r} must be a Teacher, a SwitchingTeacher or a path, got {type(teacher).__name__}")
         objectives.append(TeacherObjective(name, teacher, bound))

@@ -106,3 +106,60 @@ def test_cnn_policy_alias_uses_nature_cnn():
 def test_empty_net_arch_is_refused_with_the_reason():
     with pytest.raises(ValueError, match=r"net_arch=\[\] is refused"):
         MOMPO("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[]))
+
+
+def test_save_to_and_load_from_a_file_object():
+    import io
+
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(60)
+    buffer = io.BytesIO()
+    model.save(buffer)
+    buffer.seek(0)
+    loaded = MOMPO.load(buffer, env=gym.make("Pendulum-v1"))
+    obs = np.zeros(3, np.float32)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+
+
+def test_load_without_env_then_set_env_and_replay_buffer_round_trip(tmp_path):
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(120)
+    model.save(tmp_path / "m")
+    model.save_replay_buffer(tmp_path / "buffer")
+    loaded = MOMPO.load(tmp_path / "m")
+    assert loaded.get_env() is None
+    loaded.set_env(gym.make("Pendulum-v1"))
+    loaded.load_replay_buffer(tmp_path / "buffer")
+    assert loaded.replay_buffer.size() == model.replay_buffer.size() == 120
+    np.testing.assert_array_equal(loaded.replay_buffer.observations[:120], model.replay_buffer.observations[:120])
+    loaded.learn(20, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 140
+
+
+def test_a_callback_returning_false_stops_training():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class StopAt(BaseCallback):
+        def _on_step(self) -> bool:
+            return self.num_timesteps < 75
+
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(500, callback=StopAt())
+    assert model.num_timesteps == 75
+
+
+def test_vec_normalize_and_hindsight_replay():
+    from stable_baselines3 import HerReplayBuffer
+    from stable_baselines3.common.envs import BitFlippingEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    env = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), norm_reward=False)
+    model = MOMPO("MlpPolicy", env, seed=0, **SMALL)
+    model.learn(100)
+    assert model._vec_normalize_env is env and model._n_updates > 0
+    her_env = BitFlippingEnv(n_bits=4, continuous=True, max_steps=4)
+    model = MOMPO("MultiInputPolicy", her_env, n_steps=1, replay_buffer_class=HerReplayBuffer,
+                  replay_buffer_kwargs=dict(n_sampled_goal=2, goal_selection_strategy="future"), seed=0,
+                  **{**SMALL, "learning_starts": 20})  # fmt: skip
+    model.learn(80)
+    assert model._n_updates > 0 and isinstance(model.replay_buffer, HerReplayBuffer)

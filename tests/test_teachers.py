@@ -187,6 +187,7 @@ def gaussian_kl(mean_p, std_p, mean_q, std_q):
     return (th.log(std_q / std_p) + (std_p**2 + (mean_p - mean_q) ** 2) / (2 * std_q**2) - 0.5).sum(-1)
 
 
+@pytest.mark.slow
 def test_composition_moves_the_policy_toward_the_teachers(tmp_path):
     """Two hand-set MOMPO teachers on point_mass (one pushes +x, one pushes -y): the KL from the
     learner to each falls during a short run with a tiny task bound."""
@@ -263,3 +264,10 @@ def test_slim_teacher_zip_loads_as_the_same_teacher(zips, tmp_path):
         assert sorted(archive.namelist()) == ["_stable_baselines3_version", "data", "policy.pth"]
     obs, actions = th.randn(16, 3), th.rand(16, 1) * 2 - 1
     assert th.equal(Teacher.load(slim).log_prob(obs, actions), Teacher.load(zips["mompo"][0]).log_prob(obs, actions))
+
+
+def test_teachers_by_shipped_name_and_unknown_names():
+    model = MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", teachers={"x": "point_mass-line-x"}, **SMALL)
+    assert model.objectives[-1].name == "x" and model.objectives[-1].teacher.kind == "mompo"
+    with pytest.raises(FileNotFoundError, match=r"'no-such-teacher' is neither a file nor a shipped teacher; shipped: \["):
+        MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", teachers=["no-such-teacher"], **SMALL)

@@ -1,0 +1,79 @@
+"""Plot evaluation curves (``eval.csv`` of ``python -m mompo_teachers.train --preset ...``).
+
+    python examples/plot_curves.py --runs runs/humanoid-stand-s0 --labels "MOMPO small-budget, seed 0" \\
+        --published humanoid-stand --out docs/results/humanoid-stand/curve.png
+
+Two panels: deterministic evaluation return against control (env) steps and against wall
+clock. ``--published humanoid-stand`` adds the published points of docs/humanoid.md (other
+methods' curves read from their repositories, not run here), marked as such.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from pathlib import Path
+
+from mompo_sb3 import cli
+
+#: Published mean returns at 100k / 500k / 1M env steps (../shared/HUMANOID_CPU.md; not run here).
+PUBLISHED = {
+    "humanoid-stand": {
+        "plain SAC (SimBa repo)": [(1e5, 6), (5e5, 201), (1e6, 353)],
+        "SimbaV2, UTD 1": [(1e5, 6), (5e5, 269), (1e6, 657)],
+        "MR.Q": [(1e5, 6), (5e5, 642), (1e6, 868)],
+    }
+}
+
+
+@dataclasses.dataclass
+class Args:
+    runs: list[Path] = dataclasses.field(metadata={"help": "run folders holding eval.csv"})
+    labels: list[str] | None = None
+    published: str | None = dataclasses.field(default=None, metadata={"choices": list(PUBLISHED)})
+    title: str = ""
+    out: Path = Path("outputs/curve.png")
+
+
+def read(path: Path) -> dict[str, list[float]]:
+    with open(path / "eval.csv") as f:
+        rows = list(csv.DictReader(f))
+    return {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = cli.parse_args(Args, __doc__, argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = args.labels or [p.name for p in args.runs]
+    if len(labels) != len(args.runs):
+        raise SystemExit(f"{len(labels)} labels for {len(args.runs)} runs")
+    fig, (by_steps, by_time) = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for path, label in zip(args.runs, labels, strict=True):
+        data = read(path)
+        if not data:
+            continue
+        by_steps.plot(data["control_steps"], data["return_mean"], marker="o", ms=3, label=label)
+        by_time.plot([t / 3600 for t in data["wall_s"]], data["return_mean"], marker="o", ms=3, label=label)
+    if args.published:
+        for name, points in PUBLISHED[args.published].items():
+            xs, ys = zip(*points, strict=True)
+            by_steps.plot(xs, ys, ls=":", marker="x", label=f"{name} (published, not run here)")
+    by_steps.set_xlabel("env (control) steps")
+    by_time.set_xlabel("wall clock (hours, 2 CPU cores)")
+    by_steps.set_ylabel("evaluation return (deterministic, 10 episodes)")
+    for ax in (by_steps, by_time):
+        ax.grid(alpha=0.3)
+    by_steps.legend(fontsize=7)
+    fig.suptitle(args.title)
+    fig.tight_layout()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=120)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
