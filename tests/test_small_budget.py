@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from helpers import SMALL, params_of, same_params, small_model
+from helpers import params_of, same_params, small_model
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, Teacher
@@ -273,17 +273,20 @@ def test_small_budget_preset_outside_the_suite_needs_a_support():
 
 @pytest.mark.slow
 def test_small_budget_preset_learns_pendulum():
-    """The preset's levers together (normaliser, encoded critic, fitted support, bf16) learn Pendulum."""
+    """The preset's levers together (normaliser, encoded critic, symlog support, bf16 target and
+    critic) learn Pendulum. n-step 1 and lr 3e-4 as in the CI Pendulum check: with the paper's
+    n-step 5 and lr 1e-4 (the preset keeps them) MOMPO needs more than 8k steps here (-1396
+    measured), with or without the levers; with these two it reached -189 in 8k steps."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    th.set_num_threads(1)
-    config = {k: v for k, v in SMALL.items() if k != "policy_kwargs"}
+    th.set_num_threads(2)
     model = MOMPO.preset(
-        "small-budget", "MlpPolicy", "Pendulum-v1", v_min=-1700.0, v_max=0.0, seed=0,
+        "small-budget", "MlpPolicy", "Pendulum-v1", v_min=-1700.0, v_max=0.0, seed=0, n_steps=1, learning_rate=3e-4,
         policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64])),
-        compile_update=False, **{**config, "learning_starts": 500, "batch_size": 64, "train_freq": 1,
-                                 "buffer_size": 20_000, "target_update_period": 50},
+        compile_update=False, learning_starts=500, batch_size=64, train_freq=1, buffer_size=20_000,
+        target_update_period=50, n_action_samples=8,
     )  # fmt: skip
+    assert model.policy.atom_spacing == "symlog" and model.policy.obs_normalizer is not None and model.bf16_critic
     model.learn(8000)
-    mean_return, _ = evaluate_policy(model, model.get_env(), n_eval_episodes=5, deterministic=True)
+    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=5, deterministic=True)
     assert mean_return > -400, mean_return

@@ -25,7 +25,7 @@ def test_train_through_the_zoo_cli_then_load_with_mompo(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     saved = tmp_path / "logs" / "mompo" / "Pendulum-v1_1" / "Pendulum-v1.zip"
     model = MOMPO.load(saved)
-    assert model.num_timesteps == 300 and model._n_updates == 200 and model.learning_rate == 3e-4
+    assert model.num_timesteps == 300 and model._n_updates == 200 and model.lr_schedule(1.0) == 3e-4
     assert model.predict(np.zeros(3, np.float32), deterministic=True)[0].shape == (1,)
 
 
