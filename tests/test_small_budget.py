@@ -151,7 +151,7 @@ def test_bf16_target_of_the_encoded_critic_is_close_to_fp32():
     atoms = th.linspace(0, 10, 21)
     q32 = th.softmax(critic.forward_samples(features, actions), -1) @ atoms
     q16 = th.softmax(AutocastCritic(critic)(features, actions), -1) @ atoms
-    assert float((q32 - q16).abs().max()) < 0.1  # bf16 keeps ~3 significant digits
+    assert float((q32 - q16).abs().max().detach()) < 0.1  # bf16 keeps ~3 significant digits
 
 
 def test_bad_critic_encoder_is_named():
