@@ -93,6 +93,7 @@ class DmControlEnv(gym.Env, EzPickle):
         self.render_mode = render_mode
         self.action_repeat = int(action_repeat)
         self._control_steps = 0  # control steps since reset (the time limit counts these with action_repeat > 1)
+        self._control_step_limit: int | None = None
         self.width, self.height, self.camera_id = int(width), int(height), camera_id
         self.flat_observation = bool(flat_observation)
         self.obs_dtype = dtype
@@ -184,6 +185,8 @@ class DmControlEnv(gym.Env, EzPickle):
             self._initialize_episode()
         self._needs_reset = False
         self._control_steps = 0
+        # Read once per episode: gymnasium.make sets the spec after construction.
+        self._control_step_limit = self.max_control_steps if self.action_repeat > 1 else None
         return self._observation(), {}
 
     @property
@@ -215,7 +218,7 @@ class DmControlEnv(gym.Env, EzPickle):
         np.copyto(self._ctrl, action)
         m, d = self._model, self._data
         total, terminated, truncated = 0.0, False, False
-        limit = self.max_control_steps if self.action_repeat > 1 else None
+        limit = self._control_step_limit
         for _ in range(self.action_repeat):
             warnings_before = self._warnings.tobytes()
             # dm_control's legacy step: finish the step begun by the last mj_step1, then keep
@@ -241,7 +244,7 @@ class DmControlEnv(gym.Env, EzPickle):
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
-        return obs, total if self.action_repeat > 1 else reward, terminated, truncated, info
+        return obs, total, terminated, truncated, info
 
     def _check_action_shape(self, action: np.ndarray) -> np.ndarray:
         if action.size == self._action_shape[0] and action.ndim <= 2:

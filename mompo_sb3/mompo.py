@@ -342,6 +342,8 @@ class MOMPO(OffPolicyAlgorithm):
         # Filled by save() and read back by load(); kept as tensors for weights_only loading.
         self.rng_state_torch = th.zeros(0, dtype=th.uint8)
         self.rng_state_numpy = th.zeros(0, dtype=th.int64)
+        for objective in self.value_objectives:
+            objective.to(self.device)
         self._low_precision_target = None  # built at the first update (after any load)
         self._update = None  # the update's functions, built at the first update (after any load)
 
@@ -349,6 +351,12 @@ class MOMPO(OffPolicyAlgorithm):
         self.actor = self.policy.actor
         self.critic = self.policy.critic
         self.critic_target = self.policy.critic_target
+        # Running statistics (BatchNorm) of each online/target pair: copied at target updates, as SAC and TD3 do.
+        pairs = [
+            (get_parameters_by_name(online, ["running_"]), get_parameters_by_name(target, ["running_"]))
+            for online, target in self.policy.online_target_pairs()
+        ]
+        self._batch_norm_stats = [(online, target) for online, target in pairs if online]
 
     # ------------------------------------------------------------------ training
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
@@ -377,10 +385,8 @@ class MOMPO(OffPolicyAlgorithm):
                         p_target.copy_(p)
                 else:
                     polyak_update(online.parameters(), target.parameters(), self.tau)
-                # Running statistics (BatchNorm) are copied, not averaged, as SAC and TD3 do.
-                online_stats = get_parameters_by_name(online, ["running_"])
-                if online_stats:
-                    polyak_update(online_stats, get_parameters_by_name(target, ["running_"]), 1.0)
+            for online_stats, target_stats in self._batch_norm_stats:
+                polyak_update(online_stats, target_stats, 1.0)
         if self._low_precision_target is not None:
             self._low_precision_target.refresh()
 
@@ -450,9 +456,8 @@ class MOMPO(OffPolicyAlgorithm):
     def _gradient_step(self, data: ReplayBufferSamples) -> dict[str, th.Tensor]:
         """One MO-MPO update; returns its losses and statistics by name (no gradient)."""
         policy = self.policy
-        functions = self._update_functions()
-        target = update.target_pass(functions.distributions, self.value_objectives, data, functions.config, self.gamma)
-        losses, stats = functions.losses(data.observations, data.actions, data.next_observations, target)
+        target = self._target_pass(data)
+        losses, stats = self._update_functions().losses(data.observations, data.actions, data.next_observations, target)
         optimizers = (self.actor.optimizer, self.critic.optimizer, policy.dual_optimizer)
         for optimizer in optimizers:
             optimizer.zero_grad(set_to_none=True)
@@ -544,6 +549,7 @@ class MOMPO(OffPolicyAlgorithm):
             "critic_target",
             "_low_precision_target",
             "_update",
+            "_batch_norm_stats",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

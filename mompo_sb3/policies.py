@@ -85,11 +85,7 @@ class ObservationNormalizer(nn.Module):
         n, count = batch.shape[0], float(self.count)
         if n == 0:
             return
-        if count == 0:  # after a load: the float64 mirror starts from the saved float32 statistics
-            self._mean64, self._var64 = np.zeros(self.shape), np.zeros(self.shape)
-        elif not np.allclose(self._mean64, self.mean.cpu().numpy(), rtol=1e-5, atol=1e-6):
-            self._mean64 = self.mean.double().cpu().numpy()
-            self._var64 = self.var.double().cpu().numpy()
+        # The float64 mirror of the buffers is kept in step by this method and _load_from_state_dict.
         batch_mean, batch_var = batch.mean(axis=0), batch.var(axis=0)
         total = count + n
         delta = batch_mean - self._mean64
@@ -147,20 +143,20 @@ class EncodedCritic(nn.Module):
     optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
 
     def __init__(self, features_dim: int, action_dim: int, head_arch, n_heads: int, n_atoms: int,
-                 encoder_width: int = 256, n_blocks: int = 2, expansion: int = 4,
+                 width: int = 256, blocks: int = 2, expansion: int = 4,
                  initial_atom: int | None = None) -> None:  # fmt: skip
         super().__init__()
         if not head_arch:
             raise ValueError("the critic head needs at least one hidden layer (net_arch['qf'])")
-        if n_blocks < 0 or encoder_width < 1:
-            raise ValueError(f"critic_encoder needs width >= 1 and blocks >= 0, got {encoder_width!r}, {n_blocks!r}")
+        if blocks < 0 or width < 1:
+            raise ValueError(f"critic_encoder needs width >= 1 and blocks >= 0, got {width!r}, {blocks!r}")
         self.n_heads, self.n_atoms, self.features_dim = n_heads, n_atoms, features_dim
-        self.embed = nn.Linear(features_dim, encoder_width)
+        self.embed = nn.Linear(features_dim, width)
         nn.init.orthogonal_(self.embed.weight)
         nn.init.zeros_(self.embed.bias)
-        self.blocks = nn.Sequential(*[ResidualBlock(encoder_width, expansion) for _ in range(n_blocks)])
-        self.encoder_norm = nn.LayerNorm(encoder_width)
-        self.head_state = nn.Linear(encoder_width, head_arch[0])
+        self.blocks = nn.Sequential(*[ResidualBlock(width, expansion) for _ in range(blocks)])
+        self.encoder_norm = nn.LayerNorm(width)
+        self.head_state = nn.Linear(width, head_arch[0])
         self.head_action = nn.Linear(action_dim, head_arch[0], bias=False)
         self.head_norm = nn.LayerNorm(head_arch[0])
         layers: list[nn.Module] = []
@@ -190,8 +186,9 @@ class EncodedCritic(nn.Module):
         return self.head(self.head_state(self.encode(features)), actions)
 
     def forward_samples(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """features [B, F], actions [N, B, D] -> logits [N, B, R, A], the state encoded once."""
-        return self.head(self.head_state(self.encode(features)), actions)
+        """features [B, F], actions [N, B, D] -> logits [N, B, R, A]: ``forward`` itself, whose state part
+        [B, W] broadcasts over the N actions, so each state is encoded once."""
+        return self(features, actions)
 
 
 class EpsilonHead(nn.Module):
@@ -534,11 +531,9 @@ class MOMPOPolicy(BasePolicy):
             self.critic = DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads,
                                                self.n_atoms)  # fmt: skip
         else:
-            encoder = self.critic_encoder
             self.critic = EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms,
-                                        encoder_width=int(encoder.get("width", 256)), n_blocks=int(encoder.get("blocks", 2)),
-                                        expansion=int(encoder.get("expansion", 4)),
-                                        initial_atom=int(self.atoms.abs().argmin()))  # fmt: skip
+                                        initial_atom=int(self.atoms.abs().argmin()),
+                                        **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
         self.duals = Duals(self.n_objectives, action_dim, **self.dual_kwargs)
         # Targets: hard copies, never trained directly.
         self.actor_features_extractor_target = copy.deepcopy(self.actor_features_extractor)

@@ -107,13 +107,14 @@ def build_preset_kwargs(name: str, env: Any, env_kwargs: Mapping[str, Any] | Non
 
 def _action_repeat(env: Any) -> int | None:
     """The action repeat of a suite env (a Gymnasium env or a VecEnv of them), None for other envs."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+
     from mompo_envs import DmControlEnv
 
-    if hasattr(env, "get_attr"):  # a VecEnv
-        try:
-            env = env.envs[0] if hasattr(env, "envs") else None
-        except Exception:
-            return None
+    if isinstance(env, DummyVecEnv):
+        env = env.envs[0]
+    elif isinstance(env, VecEnv):  # other VecEnvs: give v_min/v_max
+        return None
     unwrapped = getattr(env, "unwrapped", None)
     return int(unwrapped.action_repeat) if isinstance(unwrapped, DmControlEnv) else None
 

@@ -370,9 +370,7 @@ class Teacher(nn.Module):
                 raise TeacherLoadError(f"{source}: {name} holds non-finite or negative values")
         if not (clip > 0 and math.isfinite(clip)):
             raise TeacherLoadError(f"{source}: obs_clip must be a finite number > 0, got {clip!r}")
-        self.obs_mean.copy_(mean.float())
-        self.obs_std.copy_(th.sqrt(var.float() + 1e-8))
-        self.clip_obs = clip
+        self.with_vecnormalize(mean, var, clip_obs=clip)  # the same formula as ObservationNormalizer (eps 1e-8)
 
     def with_vecnormalize(self, obs_mean, obs_var, clip_obs: float = 10.0, epsilon: float = 1e-8) -> Teacher:
         """Normalise observations as the teacher's VecNormalize did: clip((o - mean) / sqrt(var + eps))."""

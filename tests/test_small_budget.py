@@ -122,8 +122,8 @@ def test_teacher_with_statistics_of_the_wrong_shape_is_a_load_error(tmp_path):
 # ------------------------------------------------------------------ the state-encoding critic
 def test_encoded_critic_over_samples_equals_a_reference_evaluation_per_action():
     th.manual_seed(0)
-    critic = EncodedCritic(features_dim=7, action_dim=3, head_arch=[16, 12], n_heads=2, n_atoms=11, encoder_width=8,
-                           n_blocks=2, expansion=2)  # fmt: skip
+    critic = EncodedCritic(features_dim=7, action_dim=3, head_arch=[16, 12], n_heads=2, n_atoms=11, width=8,
+                           blocks=2, expansion=2)  # fmt: skip
     for p in critic.parameters():  # non-trivial weights everywhere (the logits start near zero)
         p.data.normal_(0.0, 0.5)
     features, actions = th.randn(5, 7), th.randn(4, 5, 3) * 1.5
@@ -144,7 +144,7 @@ def test_bf16_target_of_the_encoded_critic_is_close_to_fp32():
     from mompo_sb3.policies import AutocastCritic
 
     th.manual_seed(0)
-    critic = EncodedCritic(7, 3, [32], n_heads=1, n_atoms=21, encoder_width=32, n_blocks=1)
+    critic = EncodedCritic(7, 3, [32], n_heads=1, n_atoms=21, width=32, blocks=1)
     for p in critic.parameters():
         p.data.normal_(0.0, 0.2)
     features, actions = th.randn(16, 7), th.rand(5, 16, 3) * 2 - 1
