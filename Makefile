@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e ".[test,examples,zoo]"
+	$(PY) -m pip install --quiet -e ".[test,examples,zoo,ray]"
 	touch $(STAMP)
 
 setup: $(STAMP)

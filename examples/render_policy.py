@@ -1,7 +1,12 @@
-"""Render a saved policy (a shipped teacher, a teacher zip or a MOMPO model) on a suite task, headless.
+"""Render saved policies (shipped teachers, teacher zips or MOMPO models) on a suite task, headless.
 
     MUJOCO_GL=egl python examples/render_policy.py --teacher humanoid-stand --seconds 10
     MUJOCO_GL=egl python examples/render_policy.py --path runs/x/best_model.zip --env mompo/humanoid-walk-v0
+    MUJOCO_GL=egl python examples/render_policy.py --env mompo/point_mass-origin-v0 \
+        --teacher point_mass-line-x point_mass-line-y --path outputs/.../model.zip --name composed
+
+Several policies (``--teacher`` and ``--path`` take lists) are rendered side by side, in that
+order, from the same start, into one clip.
 
 Writes ``OUT/NAME.mp4`` (``--seconds`` of the deterministic policy: the Gaussian's mean, at the
 env's real-time frame rate) and ``OUT/NAME.png``, a strip of ``--frames`` evenly spaced frames,
@@ -26,9 +31,12 @@ from mompo_sb3 import Teacher, cli
 
 @dataclasses.dataclass
 class Args:
-    teacher: str = dataclasses.field(default="", metadata={"help": "a shipped teacher name (mompo_teachers.available())"})
-    path: str = dataclasses.field(default="", metadata={"help": "or the path of a model/teacher zip"})
-    env: str = dataclasses.field(default="", metadata={"help": "suite id (default: mompo/<teacher>-v0)"})
+    teacher: list[str] = dataclasses.field(
+        default_factory=list, metadata={"help": "shipped teacher names (mompo_teachers.available())"}
+    )
+    path: list[str] = dataclasses.field(default_factory=list, metadata={"help": "and/or paths of model/teacher zips"})
+    env: str = dataclasses.field(default="", metadata={"help": "suite id (default: mompo/<first teacher>-v0)"})
+    name: str = dataclasses.field(default="", metadata={"help": "output file name (default: the policies' names)"})
     seconds: float = 10.0
     frames: int = 8
     width: int = 320
@@ -63,24 +71,30 @@ def render(teacher: Teacher, env_id: str, args: Args) -> tuple[list[np.ndarray],
 
 def main(argv: list[str] | None = None) -> dict:
     args = cli.parse_args(Args, __doc__, argv)
-    if bool(args.teacher) == bool(args.path):
-        raise SystemExit("give exactly one of --teacher NAME or --path FILE")
-    teacher = mompo_teachers.load(args.teacher) if args.teacher else Teacher.load(args.path)
-    name = args.teacher or Path(args.path).stem
-    env_id = args.env or f"mompo/{args.teacher}-v0"
+    if not args.teacher and not args.path:
+        raise SystemExit("give at least one --teacher NAME or --path FILE")
+    policies = [mompo_teachers.load(t) for t in args.teacher] + [Teacher.load(p) for p in args.path]
+    names = list(args.teacher) + [Path(p).stem for p in args.path]
+    name = args.name or "+".join(names)
+    env_id = args.env or f"mompo/{args.teacher[0] if args.teacher else ''}-v0"
     if env_id not in gym.registry:
         raise SystemExit(f"unknown env {env_id!r}; pass --env, one of {sorted(mompo_envs.ENV_IDS)}")
     import imageio.v2 as imageio
 
-    frames, total = render(teacher, env_id, args)
+    clips, totals = zip(*(render(policy, env_id, args) for policy in policies), strict=True)
+    length = max(len(c) for c in clips)  # a clip that ended early (termination) holds its last frame
+    frames = [np.concatenate([c[min(i, len(c) - 1)] for c in clips], axis=1) for i in range(length)]
     args.out.mkdir(parents=True, exist_ok=True)
     fps = gym.make(env_id).metadata["render_fps"]
     video = args.out / f"{name}.mp4"
     imageio.mimwrite(video, frames, fps=fps, macro_block_size=8)
     picks = np.linspace(0, len(frames) - 1, args.frames).round().astype(int)
     strip = args.out / f"{name}.png"
-    imageio.imwrite(strip, np.concatenate([frames[i] for i in picks], axis=1))
-    result = {"env": env_id, "video": str(video), "strip": str(strip), "steps": len(frames) - 1, "return": round(total, 1)}
+    imageio.imwrite(strip, np.concatenate([frames[i] for i in picks], axis=0 if len(clips) > 1 else 1))
+    result = {"env": env_id, "video": str(video), "strip": str(strip), "steps": length - 1,
+              "return": {n: round(t, 1) for n, t in zip(names, totals, strict=True)}}  # fmt: skip
+    if len(names) == 1:
+        result["return"] = round(totals[0], 1)
     print(result)
     return result
 

@@ -168,6 +168,20 @@ def default_hyperparameters(task: str) -> dict:
     return dict(v_min=0.0, v_max=100.0)
 
 
+def parse_overrides(items: list[str]) -> dict:
+    """``["learning_rate=3e-4", "n_steps=3"]`` -> ``{"learning_rate": 0.0003, "n_steps": 3}`` (values as JSON)."""
+    overrides = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE with KEY a MOMPO keyword")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            raise ValueError(f"--set {item!r}: VALUE must be JSON (a number, true/false, a quoted string, a list)") from None
+    return overrides
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(prog="python -m mompo_teachers.train", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -207,7 +221,21 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the run folder")
     parser.add_argument("--preset", default=None, help="a MOMPO preset (mompo_sb3.presets.PRESETS), e.g. small-budget")
     parser.add_argument("--run-name", default=None, help="run folder name (default TASK-sSEED)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a MOMPO keyword over the preset's, VALUE as JSON (e.g. --set learning_rate=3e-4 --set n_steps=3); "
+        "with --preset only",
+    )
     args = parser.parse_args(argv)
+    try:
+        set_overrides = parse_overrides(args.set)
+    except ValueError as err:
+        parser.error(str(err))
+    if set_overrides and args.preset is None:
+        parser.error("--set needs --preset")
 
     env_id = f"mompo/{args.task}-v0"
     if env_id not in gym.registry:
@@ -244,7 +272,7 @@ def main(argv: list[str] | None = None) -> dict:
             model.learning_starts = model.num_timesteps + 5000
         print(f"resumed from {latest} at {model.num_timesteps} steps")
     elif args.preset is not None:
-        overrides = {}
+        overrides = dict(set_overrides)
         if args.v_max is not None:
             overrides["v_max"] = args.v_max
         if args.train_freq != parser.get_default("train_freq"):

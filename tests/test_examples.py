@@ -41,6 +41,21 @@ def test_learned_epsilon_tiny(tmp_path):
     assert (tmp_path / "summary.md").exists() and (tmp_path / "epsilons.csv").read_text().count("\n") >= 3
 
 
+def test_render_policies_side_by_side(tmp_path):
+    """Two teachers and a saved MOMPO model, one clip: frames three panels wide, a PNG strip of three rows per frame."""
+    import imageio.v2 as imageio
+
+    model = MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", policy_kwargs=dict(net_arch=dict(pi=[8], qf=[8])))
+    model.save(tmp_path / "composed")
+    out = run_example("examples/render_policy.py", "--env", "mompo/point_mass-origin-v0", "--teacher", "point_mass-line-x",
+                      "point_mass-line-y", "--path", str(tmp_path / "composed.zip"), "--name", "clip", "--seconds", "0.5",
+                      "--frames", "2", "--width", "64", "--height", "48", "--out", str(tmp_path))  # fmt: skip
+    assert "'point_mass-line-x'" in out and "'composed'" in out
+    frames = imageio.mimread(tmp_path / "clip.mp4")
+    assert frames[0].shape[:2] == (48, 3 * 64) and len(frames) >= 10
+    assert imageio.imread(tmp_path / "clip.png").shape[:2] == (2 * 48, 3 * 64)
+
+
 @pytest.mark.parametrize("name", ["point_mass-line-x", "point_mass-line-y"])
 def test_shipped_line_teachers_reach_their_line(name):
     assert name in mompo_teachers.available()

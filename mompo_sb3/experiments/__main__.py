@@ -1,0 +1,94 @@
+"""python -m mompo_sb3.experiments list | run FIGURE | plot FIGURE | status FIGURE"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from mompo_sb3.experiments.config import ConfigError, expand
+from mompo_sb3.experiments.figures import FIGURES, get_figure
+
+
+def _grid(items: list[str]) -> dict[str, list]:
+    grid = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigError(f"--grid {item!r}: expected KEY=[V1, V2, ...] (a JSON list)")
+        try:
+            values = json.loads(value)
+        except json.JSONDecodeError:
+            raise ConfigError(f"--grid {item!r}: the values must be a JSON list, e.g. {key}=[0.01, 0.1]") from None
+        grid[key] = values if isinstance(values, list) else [values]
+    return grid
+
+
+def _summary(result: dict, metric: str) -> str:
+    rows = [r for r in result["rows"] if r["metric"] == metric]
+    last: dict[str, dict] = {}
+    for r in rows:
+        last[r["variant"]] = r
+    lines = [f"| variant | steps | seeds | {metric} mean | 95% CI | IQM |", "|---|---|---|---|---|---|"]
+    for variant, r in last.items():
+        lines.append(f"| {variant} | {r['control_steps']} | {r['n_seeds']} | {r['mean']:.4g} | "
+                     f"[{r['ci_low']:.4g}, {r['ci_high']:.4g}] | {r['iqm']:.4g} |")  # fmt: skip
+    done = sum(t["status"] == "done" for t in result["trials"])
+    failed = [t for t in result["trials"] if t["status"] == "failed"]
+    lines.append(f"\n{done}/{len(result['trials'])} trials done, {len(failed)} failed")
+    lines += [f"  failed {t['trial_id']}: {t['error']}" for t in failed]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mompo_sb3.experiments", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="the figures, their settings and trial counts")
+    for name in ("run", "plot", "status"):
+        p = sub.add_parser(name)
+        p.add_argument("figure", help="a figure name (see `list`)")
+        p.add_argument("--scale", default="small", help="small (this machine) or paper (a cluster)")
+        p.add_argument("--seeds", type=int, default=None, help="seeds per setting (default: the scale's)")
+        p.add_argument("--grid", action="append", default=[], metavar="KEY=JSON_LIST", help="override a grid key's values")
+        p.add_argument("--steps", type=int, default=None, help="env steps per trial (default: the scale's)")
+        p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations (default: the scale's)")
+        p.add_argument("--eval-episodes", type=int, default=None)
+        p.add_argument("--out", type=Path, default=Path("outputs/experiments"))
+        if name == "run":
+            p.add_argument("--address", default=None, help="a Ray cluster's address (default: a local Ray on this machine)")
+            p.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
+            p.add_argument("--threads", type=int, default=1, help="torch threads (and Ray CPUs) per trial")
+            p.add_argument("--no-ray", action="store_true", help="run the trials one after the other in this process")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "list":
+            for fig in FIGURES.values():
+                counts = ", ".join(f"{scale}: {len(expand(fig, scale))} trials" for scale in fig.scales)
+                print(f"{fig.name}\n    {fig.title}\n    {counts}")
+            return 0
+        from mompo_sb3.experiments.analysis import analyse
+        from mompo_sb3.experiments.sweep import prepare, run_ray, run_serial
+
+        figure = get_figure(args.figure)
+        budget = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes}
+        trials, root = prepare(args.figure, args.scale, seeds=args.seeds, grid=_grid(args.grid), out=args.out,
+                               check_teachers=args.command == "run", budget=budget)  # fmt: skip
+        if args.command == "run":
+            print(f"{figure.name} ({args.scale}): {len(trials)} trials -> {root}", flush=True)
+            if args.no_ray:
+                run_serial(trials, root, threads=args.threads)
+            else:
+                run_ray(trials, root, address=args.address, cpus=args.cpus, threads=args.threads)
+        result = analyse(root, trials, title=figure.title)
+        print(_summary(result, figure.metric))
+        for path in result["figures"]:
+            print(f"wrote {path}")
+        return 0
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

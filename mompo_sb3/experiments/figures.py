@@ -1,0 +1,214 @@
+"""The paper's figures as experiment configs (``python -m mompo_sb3.experiments list``).
+
+Two scales each: ``small`` runs on a 2-core machine (the budgets RESULTS.md reports), ``paper``
+is the paper's protocol (10 seeds, longer budgets) for a cluster (``--address``). The humanoid
+figures use the ``small-budget`` preset (docs/humanoid.md) and the shipped humanoid teachers.
+"""
+
+from __future__ import annotations
+
+from mompo_sb3.experiments.config import Budget, ConfigError, Figure, Setting, Switch, TeacherSpec
+
+POINT_MASS_AGENT = {
+    "v_min": 0.0,
+    "v_max": 100.0,
+    "train_freq": 1,
+    "learning_starts": 1000,
+    "target_update_period": 100,
+    "policy_kwargs": {"net_arch": {"pi": [64, 64], "qf": [128, 128]}},
+}
+LINE_TEACHERS = (TeacherSpec("line_x", "point_mass-line-x"), TeacherSpec("line_y", "point_mass-line-y"))
+STAND = TeacherSpec("stand", "humanoid-stand")
+WALK = TeacherSpec("walk", "humanoid-walk-upright-terminating")
+#: head height (flat observation index 21) below 1.0 m: the stand teacher; above: the walk teacher.
+STAND_THEN_WALK = TeacherSpec(
+    "stand_walk",
+    switch=Switch(feature_index=21, threshold=1.0, below="humanoid-stand", above="humanoid-walk-upright-terminating"),
+)
+HUMANOID_SCALES = {
+    "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3),
+    "paper": Budget(steps=5_000_000, eval_every=100_000, eval_episodes=10, seeds=10),
+}
+SPARSITY = {"env.stand_margin": [0.35, 0.0], "env.upright_margin": [1.9, 0.0]}
+
+FIGURES: dict[str, Figure] = {}
+
+
+def _add(figure: Figure) -> None:
+    FIGURES[figure.name] = figure
+
+
+_add(
+    Figure(
+        name="point_mass-teachers-speedup",
+        title="point_mass origin: teachers speed up learning",
+        paper="Point mass domain, learning-curve figure: target (0, 0), no teachers vs the x = 0 and y = 0 "
+        "teachers both active with epsilon_teacher = 0.1 (5 seeds); the teachers speed up learning.",
+        settings=(
+            Setting("no teachers", "mompo/point_mass-origin-v0", agent=POINT_MASS_AGENT),
+            Setting(
+                "two line teachers",
+                "mompo/point_mass-origin-v0",
+                agent=POINT_MASS_AGENT,
+                teachers=LINE_TEACHERS,
+                teacher_epsilon=0.1,
+            ),  # fmt: skip
+            Setting("SAC", "mompo/point_mass-origin-v0", algo="sac", agent={"learning_starts": 1000}),
+        ),
+        scales={
+            "small": Budget(steps=16_000, eval_every=1_000, eval_episodes=5, seeds=10),
+            "paper": Budget(steps=200_000, eval_every=5_000, eval_episodes=10, seeds=10),
+        },
+    )
+)
+_add(
+    Figure(
+        name="point_mass-composition",
+        title="point_mass origin: composing the x = 0 and y = 0 teachers with a tiny task bound",
+        paper="Point mass domain, composed-trajectory figure: both teachers with equal epsilon and a very small "
+        "epsilon_task; 'in all cases the point mass moving towards x = y = 0'.",
+        settings=(
+            Setting(
+                "composed",
+                "mompo/point_mass-origin-v0",
+                agent=POINT_MASS_AGENT,
+                epsilon_task=0.01,
+                teachers=LINE_TEACHERS,
+                teacher_epsilon=0.1,
+            ),  # fmt: skip
+        ),
+        scales={
+            "small": Budget(steps=12_000, eval_every=2_000, eval_episodes=6, seeds=10),
+            "paper": Budget(steps=100_000, eval_every=10_000, eval_episodes=10, seeds=10),
+        },
+        measures=("final_distance", "teacher_kl"),
+        metric="final_distance_median",
+    )
+)
+_add(
+    Figure(
+        name="point_mass-learned-epsilon",
+        title="point_mass line x = 0: agent-chosen bounds for a helpful and a misleading teacher",
+        paper="Agents choosing teachers (section 'Humanoid domain, agents choosing teachers', and the method's "
+        "learned epsilon_teacher(o)), on point_mass: the misleading teacher's bound should fall below the helpful one's.",
+        settings=(
+            Setting(
+                "learned bounds",
+                "mompo/point_mass-line-x-v0",
+                agent=POINT_MASS_AGENT,
+                teachers=(
+                    TeacherSpec("helpful", "point_mass-line-x"),
+                    TeacherSpec("misleading", "factory:point_mass-push-right"),
+                ),
+                teacher_epsilon="learned",
+            ),  # fmt: skip
+        ),
+        scales={
+            "small": Budget(steps=20_000, eval_every=2_000, eval_episodes=5, seeds=5),
+            "paper": Budget(steps=100_000, eval_every=5_000, eval_episodes=10, seeds=10),
+        },
+        measures=("learned_epsilon",),
+    )
+)
+_add(
+    Figure(
+        name="point_mass-negative-bound",
+        title="point_mass origin: a negative bound moves the agent away from a teacher",
+        paper="Discussion ('negative values of epsilon_teacher(o) can be specified to disallow certain configurations') "
+        "and the method's epsilon_teacher < 0: a penalty away from the teacher.",
+        settings=(
+            Setting("no teacher", "mompo/point_mass-origin-v0", agent=POINT_MASS_AGENT),
+            Setting(
+                "x = 0 teacher",
+                "mompo/point_mass-origin-v0",
+                agent=POINT_MASS_AGENT,
+                teachers=(TeacherSpec("line_x", "point_mass-line-x"),),
+                teacher_epsilon=0.1,
+            ),  # fmt: skip
+        ),
+        grid={"teacher_epsilon": [0.1, -0.1]},
+        scales={
+            "small": Budget(steps=12_000, eval_every=2_000, eval_episodes=5, seeds=5),
+            "paper": Budget(steps=100_000, eval_every=10_000, eval_episodes=10, seeds=10),
+        },
+        measures=("teacher_kl", "final_distance"),
+    )
+)
+_add(
+    Figure(
+        name="humanoid-stand-stand-teacher",
+        title="humanoid stand with a stand teacher, by reward sparsity",
+        paper="Humanoid domain, using a stand teacher (stand-stand figure): 10 seeds, epsilon_task = 0.1, "
+        "epsilon_teacher in colours, panels of reward sparsity (stand_margin, upright_margin = 0: sparse).",
+        settings=(
+            Setting("no teacher", "mompo/humanoid-stand-v0", preset="small-budget"),
+            Setting("stand teacher", "mompo/humanoid-stand-v0", preset="small-budget", teachers=(STAND,)),
+        ),
+        grid={**SPARSITY, "teacher_epsilon": [0.01, 0.1, 1.0]},
+        scales=HUMANOID_SCALES,
+    )
+)
+_add(
+    Figure(
+        name="humanoid-walk-stand-teacher",
+        title="humanoid walk with a stand teacher, by reward sparsity",
+        paper="Humanoid domain, using a stand teacher (walk-stand figure): teachers speed up early learning, "
+        "with a possible later crossover.",
+        settings=(
+            Setting("no teacher", "mompo/humanoid-walk-v0", preset="small-budget"),
+            Setting("stand teacher", "mompo/humanoid-walk-v0", preset="small-budget", teachers=(STAND,)),
+        ),
+        grid={**SPARSITY, "teacher_epsilon": [0.01, 0.1, 1.0]},
+        scales=HUMANOID_SCALES,
+    )
+)
+_add(
+    Figure(
+        name="humanoid-walk-switching",
+        title="humanoid walk with the stand/walk teacher switched on head height",
+        paper="Humanoid domain, using stand and walk teachers (walk-mix figure): one teacher, the stand teacher "
+        "below a head-height threshold and the walk teacher above; sparsity of walk_margin.",
+        settings=(
+            Setting("no teacher", "mompo/humanoid-walk-v0", preset="small-budget"),
+            Setting("stand/walk teacher", "mompo/humanoid-walk-v0", preset="small-budget", teachers=(STAND_THEN_WALK,)),
+        ),
+        grid={"env.walk_margin": [1.0, 0.0], "teacher_epsilon": [0.01, 0.1, 1.0]},
+        scales=HUMANOID_SCALES,
+    )
+)
+SPARSE_WALK = {"stand_margin": 0.0, "upright_margin": 0.0, "walk_margin": 0.0}
+_add(
+    Figure(
+        name="humanoid-walk-learned-epsilon",
+        title="humanoid walk (sparse): agent-chosen teacher bounds",
+        paper="Humanoid domain, agents choosing teachers: learned epsilon_teacher,i(o) (blue) against the handcrafted "
+        "switching teacher (green) and no teachers (black), sparse upright, stand and walk rewards.",
+        settings=(
+            Setting("no teachers", "mompo/humanoid-walk-v0", preset="small-budget", env_kwargs=SPARSE_WALK),
+            Setting(
+                "handcrafted switching",
+                "mompo/humanoid-walk-v0",
+                preset="small-budget",
+                env_kwargs=SPARSE_WALK,
+                teachers=(STAND_THEN_WALK,),
+                teacher_epsilon=0.1,
+            ),  # fmt: skip
+            Setting(
+                "agent-chosen bounds",
+                "mompo/humanoid-walk-v0",
+                preset="small-budget",
+                env_kwargs=SPARSE_WALK,
+                teachers=(STAND, WALK),
+                teacher_epsilon="learned",
+            ),  # fmt: skip
+        ),
+        scales=HUMANOID_SCALES,
+        measures=("learned_epsilon",),
+    )
+)
+
+
+def get_figure(name: str) -> Figure:
+    if name not in FIGURES:
+        raise ConfigError(f"unknown figure {name!r}; known figures: {sorted(FIGURES)}")
+    return FIGURES[name]

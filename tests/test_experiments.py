@@ -1,0 +1,206 @@
+"""The experiment layer: configs and their validation, aggregation, and a sweep through Ray Tune end to end."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mompo_sb3.experiments import (
+    FIGURES,
+    Budget,
+    ConfigError,
+    Figure,
+    Setting,
+    TeacherSpec,
+    expand,
+    get_figure,
+    iqm,
+    mean_ci,
+    prepare,
+    run_serial,
+    validate,
+)
+from mompo_sb3.experiments.__main__ import main as cli_main
+from mompo_sb3.experiments.analysis import aggregate_curves, analyse
+from mompo_sb3.experiments.figures import POINT_MASS_AGENT
+
+TINY_AGENT = {**POINT_MASS_AGENT, "learning_starts": 100, "batch_size": 32,
+              "policy_kwargs": {"net_arch": {"pi": [16], "qf": [16]}}, "n_action_samples": 4}  # fmt: skip
+TINY = Budget(steps=300, eval_every=150, eval_episodes=1, seeds=1)
+
+
+@pytest.fixture
+def tiny_figure(monkeypatch):
+    """A registered two-setting figure: one trial that trains, one whose agent raises at construction."""
+    figure = Figure(
+        name="tiny",
+        title="tiny",
+        paper="test",
+        settings=(
+            Setting("ok", "mompo/point_mass-origin-v0", agent=TINY_AGENT),
+            Setting("broken", "mompo/point_mass-origin-v0", agent={**TINY_AGENT, "n_atoms": 1}),
+        ),
+        scales={"small": TINY},
+        measures=("final_distance",),
+    )
+    monkeypatch.setitem(FIGURES, "tiny", figure)
+    return figure
+
+
+def test_every_figure_expands_and_validates():
+    """All the paper's figures (humanoid ones too) parse, expand and pass validation, teacher files included."""
+    for figure in FIGURES.values():
+        for scale in figure.scales:
+            trials = expand(figure, scale)
+            assert len({t.trial_id for t in trials}) == len(trials), figure.name
+        validate(expand(figure, "small", seeds=1))
+    speedup = expand(get_figure("point_mass-teachers-speedup"), "small")
+    assert {t.variant for t in speedup} == {"no teachers", "two line teachers", "SAC"}
+    assert len(speedup) == 30  # >= 10 seeds per setting
+    stand = expand(get_figure("humanoid-stand-stand-teacher"), "paper", seeds=1)
+    # no teacher: 4 sparsity panels; stand teacher: 4 panels x 3 bounds
+    assert len(stand) == 4 + 12
+    sparse = [
+        t for t in stand if t.grid_values.get("env.stand_margin") == 0.0 and t.grid_values.get("env.upright_margin") == 0.0
+    ]
+    assert all(t.setting.env_kwargs["stand_margin"] == 0.0 for t in sparse)
+
+
+def test_config_errors_before_anything_is_written(tmp_path):
+    with pytest.raises(ConfigError, match="unknown figure 'nope'.*known figures"):
+        prepare("nope", out=tmp_path)
+    with pytest.raises(ConfigError, match="no grid key 'env.walk_margin'.*its grid keys"):
+        prepare("point_mass-negative-bound", grid={"env.walk_margin": [0.0]}, out=tmp_path)
+    with pytest.raises(ConfigError, match="no scale 'huge'"):
+        prepare("point_mass-composition", scale="huge", out=tmp_path)
+    with pytest.raises(ConfigError, match="budget steps must be an integer >= 1, got 0"):
+        prepare("point_mass-composition", budget={"steps": 0}, out=tmp_path)
+    figure = get_figure("point_mass-composition")
+    bad_key = dataclasses.replace(figure, grid={"sparsity": [0.0]})
+    with pytest.raises(ConfigError, match="unknown grid key 'sparsity'; allowed: epsilon_task, teacher_epsilon, env.NAME"):
+        expand(bad_key, "small")
+    setting = figure.settings[0]
+    cases = {
+        "has no keyword\\(s\\) \\['margin'\\]": dataclasses.replace(setting, env_kwargs={"margin": 0.1}),
+        "mompo has no keyword\\(s\\) \\['learning_rat'\\]": dataclasses.replace(setting, agent={"learning_rat": 1e-3}),
+        "unknown env id 'mompo/nope-v0'": dataclasses.replace(setting, env_id="mompo/nope-v0"),
+        "teacher 'missing'.*neither a shipped teacher": dataclasses.replace(
+            setting, teachers=(TeacherSpec("missing", "/no/such/teacher.zip"),), teacher_epsilon=0.1
+        ),
+        # a point_mass teacher on the humanoid: its spaces do not match the env's
+        "teacher 'line_x'.*observation": dataclasses.replace(
+            setting,
+            env_id="mompo/humanoid-stand-v0",
+            teachers=(TeacherSpec("line_x", "point_mass-line-x"),),
+            teacher_epsilon=0.1,
+        ),
+        "2 teacher bounds for 1 teachers": dataclasses.replace(
+            setting, teachers=(TeacherSpec("line_x", "point_mass-line-x"),), teacher_epsilon=(0.1, 0.2)
+        ),
+        "unknown teacher factory 'nope'": dataclasses.replace(
+            setting, teachers=(TeacherSpec("f", "factory:nope"),), teacher_epsilon=0.1
+        ),
+    }
+    for message, bad in cases.items():
+        with pytest.raises(ConfigError, match=message):
+            validate(expand(dataclasses.replace(figure, settings=(bad,), grid={}), "small", seeds=1))
+    assert not any(tmp_path.iterdir())  # nothing written
+    assert cli_main(["run", "nope", "--out", str(tmp_path)]) == 2
+    assert cli_main(["run", "point_mass-composition", "--grid", "epsilon_task", "--out", str(tmp_path)]) == 2
+
+
+def test_mean_ci_and_iqm_against_hand_computed_values():
+    x = [1.0, 2.0, 3.0, 4.0, 5.0]
+    mean, low, high = mean_ci(x)
+    assert mean == 3.0
+    # normal approximation by hand: 3 +- 1.96 * sqrt(2) / sqrt(5) = [1.76, 4.24]; the percentile bootstrap is close
+    assert 1.5 < low < 2.1 and 3.9 < high < 4.5
+    assert mean_ci([7.0, 7.0, 7.0]) == (7.0, 7.0, 7.0)
+    single = mean_ci([2.0])
+    assert single[0] == 2.0 and math.isnan(single[1]) and math.isnan(single[2])
+    # IQM (trim 25% each side of 10 values: the mean of the 3rd..8th) ignores the outlier
+    assert iqm([1, 2, 3, 4, 5, 6, 7, 8, 9, 1000]) == pytest.approx(5.5)
+    assert math.isnan(iqm([1, 2, 3]))  # fewer than 10 seeds
+    curves = {
+        "a": {
+            s: [
+                {"control_steps": 0, "wall_s": 0, "return_mean": 0.0},
+                {"control_steps": 10, "wall_s": 2 * s, "return_mean": v},
+            ]
+            for s, v in enumerate([1.0, 2.0, 3.0, 4.0, 5.0])
+        },  # fmt: skip
+    }
+    rows = aggregate_curves(curves, ["return_mean"])
+    last = [r for r in rows if r["control_steps"] == 10][0]
+    assert (last["n_seeds"], last["mean"], last["wall_s_mean"]) == (5, 3.0, 4.0)
+    assert (last["ci_low"], last["ci_high"]) == pytest.approx((low, high))
+
+
+def test_serial_sweep_records_a_failed_trial_and_goes_on(tmp_path, tiny_figure):
+    trials, root = prepare("tiny", out=tmp_path)
+    status = run_serial(trials, root)
+    assert status == {"ok__s0": "done", "broken__s0": "failed"}
+    failed = json.loads((root / "trials" / "broken__s0" / "result.json").read_text())
+    assert failed["status"] == "failed" and "n_atoms" in failed["error"]
+    result = analyse(root)
+    by_id = {r["trial_id"]: r for r in result["trials"]}
+    assert by_id["broken__s0"]["status"] == "failed" and "n_atoms" in by_id["broken__s0"]["error"]
+    assert {r["variant"] for r in result["rows"]} == {"ok"}  # the failed trial is not aggregated
+    rows = list(csv.DictReader((root / "trials" / "ok__s0" / "eval.csv").read_text().splitlines()))
+    assert [int(r["control_steps"]) for r in rows] == [0, 150, 300]
+    assert float(rows[-1]["final_distance_median"]) >= 0.0
+    assert (root / "trajectories_ok.png").is_file() and (root / "return_mean.png").is_file()
+
+
+def test_ray_tune_sweep_end_to_end_and_resume(tmp_path, monkeypatch):
+    """Two point_mass trials through Ray Tune; a rerun skips them; a grown grid runs only the new trial."""
+    pytest.importorskip("ray.tune")
+    import ray
+
+    figure = dataclasses.replace(get_figure("point_mass-composition"), name="tiny-ray",
+                                 settings=(dataclasses.replace(get_figure("point_mass-composition").settings[0], agent=TINY_AGENT),),
+                                 scales={"small": dataclasses.replace(TINY, seeds=2)})  # fmt: skip
+    monkeypatch.setitem(FIGURES, "tiny-ray", figure)
+    try:
+        assert cli_main(["run", "tiny-ray", "--cpus", "2", "--out", str(tmp_path)]) == 0
+        root = tmp_path / "tiny-ray" / "small"
+        stamps = {p.parent.name: p.stat().st_mtime_ns for p in (root / "trials").glob("*/eval.csv")}
+        assert set(stamps) == {"composed__s0", "composed__s1"}
+        aggregate = list(csv.DictReader((root / "aggregate.csv").read_text().splitlines()))
+        finals = [r for r in aggregate if r["metric"] == "final_distance_median" and r["control_steps"] == "300"]
+        assert len(finals) == 1 and finals[0]["n_seeds"] == "2"
+        assert (root / "final_distance_median.png").is_file() and (root / "trajectories_composed.png").is_file()
+        # the same grid again: Tune's restore, nothing rerun
+        assert cli_main(["run", "tiny-ray", "--cpus", "2", "--out", str(tmp_path)]) == 0
+        # a grown grid: a new Tune experiment, the finished trials return from their result.json
+        assert cli_main(["run", "tiny-ray", "--seeds", "3", "--cpus", "2", "--out", str(tmp_path)]) == 0
+        after = {p.parent.name: p.stat().st_mtime_ns for p in (root / "trials").glob("*/eval.csv")}
+        assert {k: after[k] for k in stamps} == stamps
+        assert "composed__s2" in after
+        assert (root / "tune-2").is_dir()
+    finally:
+        ray.shutdown()
+
+
+def test_trial_measures_on_known_policies(tmp_path):
+    """teacher_kl is 0 for the teacher itself and the learned-epsilon factory teacher drives into the wall."""
+    from mompo_sb3 import MOMPO, Teacher
+    from mompo_sb3.experiments.trial import _diag_gaussian_kl, teacher_path
+
+    mu, std = np.array([[0.1, -0.2]]), np.array([[0.5, 0.3]])
+    assert _diag_gaussian_kl(mu, std, mu, std) == pytest.approx([0.0])
+    # KL(N(0,1) || N(1,1)) = 0.5 per dimension
+    assert _diag_gaussian_kl(np.zeros((1, 2)), np.ones((1, 2)), np.ones((1, 2)), np.ones((1, 2))) == pytest.approx([1.0])
+    path = teacher_path("factory:point_mass-push-right", tmp_path)
+    assert path.is_file() and teacher_path("factory:point_mass-push-right", tmp_path) == path  # built once
+    teacher = Teacher.load(path)
+    import torch as th
+
+    mean, _ = teacher.distribution(th.zeros(3, 4))
+    assert th.allclose(mean, th.tensor([0.8, 0.0]).expand(3, 2))
+    assert MOMPO.load(path).policy is not None
