@@ -178,6 +178,7 @@ class Teacher(nn.Module):
     action_high: th.Tensor
     stddev_head: nn.Module | None
     log_std: nn.Parameter
+    stddev_scale: th.Tensor
 
     def __init__(self, kind: str, encoder: nn.Module, mean_head: nn.Module, stddev: nn.Module | nn.Parameter,
                  observation_space: spaces.Box, action_space: spaces.Box, std_scale: float = 1.0,
@@ -195,6 +196,7 @@ class Teacher(nn.Module):
         self.register_buffer("obs_std", th.ones(observation_space.shape))
         self.register_buffer("action_low", th.as_tensor(action_space.low, dtype=th.float32))
         self.register_buffer("action_high", th.as_tensor(action_space.high, dtype=th.float32))
+        self.register_buffer("stddev_scale", th.ones(int(np.prod(action_space.shape))), persistent=False)
         self.clip_obs = math.inf
         self.requires_grad_(False)
         self.eval()
@@ -384,6 +386,21 @@ class Teacher(nn.Module):
         self.clip_obs = float(clip_obs)
         return self
 
+    def with_stddev_scale(self, scale) -> Teacher:
+        """Multiply the teacher's stddev per action dimension (in place; returns the teacher).
+
+        A scale > 1 on a dimension makes the teacher indifferent there: its KL objective then barely
+        constrains that part of the action (docs/teachers.md: composing teachers that each know one axis).
+        """
+        values = th.as_tensor(np.asarray(scale, dtype=np.float32).reshape(-1))
+        if values.numel() == 1:
+            values = values.expand_as(self.stddev_scale)
+        if values.shape != self.stddev_scale.shape or not bool(th.isfinite(values).all()) or bool((values <= 0).any()):
+            raise ValueError(f"stddev scale {np.asarray(scale).tolist()!r}: needs {self.stddev_scale.numel()} finite "
+                             "values > 0 (one per action dimension) or one")  # fmt: skip
+        self.stddev_scale.copy_(values.to(self.stddev_scale))
+        return self
+
     # ------------------------------------------------------------------ densities
     def check_spaces(self, observation_space: spaces.Space, action_space: spaces.Space, name: str = "teacher") -> None:
         """Refuse a learner whose spaces do not match the teacher's, naming both shapes."""
@@ -409,7 +426,7 @@ class Teacher(nn.Module):
                 stddev = self.stddev_head(hidden).clamp(_SAC_LOG_STD_MIN, _SAC_LOG_STD_MAX).exp()
             else:
                 stddev = F.softplus(self.stddev_head(hidden)) * self.std_scale + self.min_std
-        return mean, stddev
+        return mean, stddev * self.stddev_scale
 
     @th.no_grad()
     def log_prob(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:

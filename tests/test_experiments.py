@@ -17,6 +17,7 @@ from mompo_sb3.experiments import (
     Figure,
     Setting,
     TeacherSpec,
+    Trial,
     expand,
     get_figure,
     iqm,
@@ -28,9 +29,16 @@ from mompo_sb3.experiments import (
 from mompo_sb3.experiments.__main__ import main as cli_main
 from mompo_sb3.experiments.analysis import aggregate_curves, analyse
 from mompo_sb3.experiments.figures import POINT_MASS_AGENT
+from mompo_sb3.runtime import FAST_OPTIONS
 
-TINY_AGENT = {**POINT_MASS_AGENT, "learning_starts": 100, "batch_size": 32,
-              "policy_kwargs": {"net_arch": {"pi": [16], "qf": [16]}}, "n_action_samples": 4}  # fmt: skip
+TINY_AGENT = {
+    **POINT_MASS_AGENT,
+    "learning_starts": 100,
+    "batch_size": 32,
+    "policy_kwargs": {"net_arch": {"pi": [16], "qf": [16]}},
+    "n_action_samples": 4,
+    **dict.fromkeys(FAST_OPTIONS, False),  # no compilation in the tests' tiny trials
+}
 TINY = Budget(steps=300, eval_every=150, eval_episodes=1, seeds=1)
 
 
@@ -58,6 +66,8 @@ def test_every_figure_expands_and_validates():
         for scale in figure.scales:
             trials = expand(figure, scale)
             assert len({t.trial_id for t in trials}) == len(trials), figure.name
+            # what a Ray trial receives (JSON) rebuilds the same trial
+            assert all(Trial.from_dict(json.loads(json.dumps(t.to_dict()))) == t for t in trials), figure.name
         validate(expand(figure, "small", seeds=1))
     speedup = expand(get_figure("point_mass-teachers-speedup"), "small")
     assert {t.variant for t in speedup} == {"no teachers", "two line teachers", "SAC"}

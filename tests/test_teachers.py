@@ -271,3 +271,21 @@ def test_teachers_by_shipped_name_and_unknown_names():
     assert model.objectives[-1].name == "x" and model.objectives[-1].teacher.kind == "mompo"
     with pytest.raises(FileNotFoundError, match=r"'no-such-teacher' is neither a file nor a shipped teacher; shipped: \["):
         MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", teachers=["no-such-teacher"], **SMALL)
+
+
+def test_teacher_stddev_scale_per_action_dimension():
+    """with_stddev_scale multiplies the stddev per dimension (the log-density follows) and refuses bad scales."""
+    import mompo_teachers
+
+    teacher = mompo_teachers.load("point_mass-line-x")
+    obs = th.tensor([[0.1, -0.2, 0.0, 0.0]])
+    mean, std = teacher.distribution(obs)
+    scaled = mompo_teachers.load("point_mass-line-x").with_stddev_scale([1.0, 10.0])
+    mean2, std2 = scaled.distribution(obs)
+    assert th.equal(mean, mean2) and th.allclose(std2, std * th.tensor([1.0, 10.0]))
+    action = mean + std  # one stddev off the mean on both axes
+    expected = th.distributions.Normal(mean2, std2).log_prob(action).sum(-1)
+    assert th.allclose(scaled.log_prob(obs, action), expected, atol=1e-5)
+    for bad in ([1.0, 2.0, 3.0], [1.0, 0.0], [float("nan"), 1.0]):
+        with pytest.raises(ValueError, match="stddev scale .* needs 2 finite values > 0"):
+            mompo_teachers.load("point_mass-line-x").with_stddev_scale(bad)

@@ -54,11 +54,13 @@ class TeacherSpec:
     :param source: a shipped teacher's name (``mompo_teachers.available()``), a path to an SB3 zip,
         or ``"factory:NAME"`` (a teacher built for the experiment, :data:`mompo_sb3.experiments.trial.TEACHER_FACTORIES`).
     :param switch: instead of ``source``, two teachers switched on an observation feature.
+    :param stddev_scale: multiply the teacher's stddev per action dimension (:meth:`mompo_sb3.Teacher.with_stddev_scale`).
     """
 
     name: str
     source: str | None = None
     switch: Switch | None = None
+    stddev_scale: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if (self.source is None) == (self.switch is None):
@@ -136,7 +138,13 @@ class Trial:
     def from_dict(cls, data: Mapping[str, Any]) -> Trial:
         s = dict(data["setting"])
         teachers = tuple(
-            TeacherSpec(t["name"], t["source"], Switch(**t["switch"]) if t["switch"] else None) for t in s["teachers"]
+            TeacherSpec(
+                t["name"],
+                t["source"],
+                Switch(**t["switch"]) if t["switch"] else None,
+                tuple(t["stddev_scale"]) if t.get("stddev_scale") else None,
+            )  # fmt: skip
+            for t in s["teachers"]
         )
         eps = s["teacher_epsilon"]
         s.update(teachers=teachers, teacher_epsilon=tuple(eps) if isinstance(eps, list) else eps)

@@ -8,6 +8,7 @@ figures use the ``small-budget`` preset (docs/humanoid.md) and the shipped human
 from __future__ import annotations
 
 from mompo_sb3.experiments.config import Budget, ConfigError, Figure, Setting, Switch, TeacherSpec
+from mompo_sb3.runtime import FAST_OPTIONS
 
 POINT_MASS_AGENT = {
     "v_min": 0.0,
@@ -16,8 +17,16 @@ POINT_MASS_AGENT = {
     "learning_starts": 1000,
     "target_update_period": 100,
     "policy_kwargs": {"net_arch": {"pi": [64, 64], "qf": [128, 128]}},
+    # bf16 target/critic and the compiled update: 1.5x faster here (15.2 -> 9.9 ms per update, point_mass with two
+    # teachers, 1 thread), no measurable effect on point_mass-origin's learning curve (docs/benchmarks.md)
+    **FAST_OPTIONS,
 }
 LINE_TEACHERS = (TeacherSpec("line_x", "point_mass-line-x"), TeacherSpec("line_y", "point_mass-line-y"))
+#: the same teachers made indifferent off their own axis (stddev x10 there): each constrains only its own force
+AXIS_TEACHERS = (
+    TeacherSpec("line_x", "point_mass-line-x", stddev_scale=(1.0, 10.0)),
+    TeacherSpec("line_y", "point_mass-line-y", stddev_scale=(10.0, 1.0)),
+)
 STAND = TeacherSpec("stand", "humanoid-stand")
 WALK = TeacherSpec("walk", "humanoid-walk-upright-terminating")
 #: head height (flat observation index 21) below 1.0 m: the stand teacher; above: the walk teacher.
@@ -75,7 +84,15 @@ _add(
                 epsilon_task=0.01,
                 teachers=LINE_TEACHERS,
                 teacher_epsilon=0.1,
-            ),  # fmt: skip
+            ),
+            Setting(
+                "composed, off-axis stddev x10",
+                "mompo/point_mass-origin-v0",
+                agent=POINT_MASS_AGENT,
+                epsilon_task=0.01,
+                teachers=AXIS_TEACHERS,
+                teacher_epsilon=0.1,
+            ),
         ),
         scales={
             "small": Budget(steps=12_000, eval_every=2_000, eval_episodes=6, seeds=10),

@@ -75,7 +75,8 @@ def build_teacher(spec: TeacherSpec, cache_dir: Path | None):
         above = Teacher.load(teacher_path(sw.above, cache_dir))
         return SwitchingTeacher(sw.feature_index, sw.threshold, below, above)
     assert spec.source is not None
-    return Teacher.load(teacher_path(spec.source, cache_dir))
+    teacher = Teacher.load(teacher_path(spec.source, cache_dir))
+    return teacher if spec.stddev_scale is None else teacher.with_stddev_scale(spec.stddev_scale)
 
 
 def env_kwargs_of(setting: Setting) -> dict[str, Any]:
