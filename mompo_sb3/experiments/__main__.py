@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
                 counts = ", ".join(f"{scale}: {len(expand(fig, scale))} trials" for scale in fig.scales)
                 print(f"{fig.name}\n    {fig.title}\n    {counts}")
             return 0
-        from mompo_sb3.experiments.analysis import analyse
+        from mompo_sb3.experiments.analysis import analyse, crossing_report, final_distance_report
         from mompo_sb3.experiments.sweep import prepare, run_ray, run_serial
 
         figure = get_figure(args.figure)
@@ -82,6 +82,10 @@ def main(argv: list[str] | None = None) -> int:
                 run_ray(trials, root, address=args.address, cpus=args.cpus, threads=args.threads)
         result = analyse(root, trials, title=figure.title)
         print(_summary(result, figure.metric))
+        if figure.threshold is not None and result["rows"]:
+            print("\n".join(crossing_report(result["rows"], figure.metric, figure.threshold)))
+        if "final_distance" in figure.measures:
+            print("\n".join(final_distance_report(root, trials)))
         for path in result["figures"]:
             print(f"wrote {path}")
         return 0

@@ -215,3 +215,50 @@ def plot_trajectories(root: Path, trials: Sequence[Trial]) -> list[Path]:
         plt.close(fig)
         written.append(path)
     return written
+
+
+def first_crossing(rows: list[dict], variant: str, metric: str, threshold: float) -> dict | None:
+    """The first evaluation point at which ``variant``'s mean of ``metric`` reaches ``threshold`` (None if never)."""
+    pts = sorted((r for r in rows if r["variant"] == variant and r["metric"] == metric), key=lambda r: r["control_steps"])
+    return next((r for r in pts if r["mean"] >= threshold), None)
+
+
+def crossing_report(rows: list[dict], metric: str, threshold: float) -> list[str]:
+    """Per variant: where its mean curve first reaches ``threshold``, and every variant's CI at that point."""
+    lines = []
+    variants = list(dict.fromkeys(r["variant"] for r in rows))
+    last_step = {v: max(r["control_steps"] for r in rows if r["variant"] == v) for v in variants}
+    for variant in variants:
+        hit = first_crossing(rows, variant, metric, threshold)
+        if hit is None:
+            lines.append(f"- {variant}: mean {metric} never reaches {threshold:g} (up to {last_step[variant]} steps)")
+            continue
+        others = [
+            r for r in rows if r["metric"] == metric and r["control_steps"] == hit["control_steps"] and r["variant"] != variant
+        ]
+        at = "; ".join(f"{r['variant']} {r['mean']:.1f} [{r['ci_low']:.1f}, {r['ci_high']:.1f}]" for r in others)
+        lines.append(f"- {variant}: mean reaches {threshold:g} at {hit['control_steps']} steps "
+                     f"({hit['mean']:.1f} [{hit['ci_low']:.1f}, {hit['ci_high']:.1f}]); there: {at}")  # fmt: skip
+    return lines
+
+
+def final_distance_report(root: Path, trials: Sequence[Trial]) -> list[str]:
+    """Per variant: the last evaluation's final distances pooled over seeds (median) and each seed's median."""
+    lines = []
+    for variant in dict.fromkeys(t.variant for t in trials):
+        per_seed = {}
+        for t in trials:
+            result = read_result(root / "trials" / t.trial_id)
+            if t.variant != variant or not result or result.get("status") != "done":
+                continue
+            final = result["final"]
+            per_seed[t.seed] = [v for k, v in final.items() if k.startswith("final_distance_") and k[-1].isdigit()]
+        if not per_seed:
+            continue
+        pooled = np.concatenate([np.asarray(v, dtype=float) for v in per_seed.values()])
+        medians = {s: float(np.median(v)) for s, v in sorted(per_seed.items())}
+        worst = max(medians.values())
+        lines.append(f"- {variant}: {len(per_seed)} seeds, {pooled.size} episodes: median final distance "
+                     f"{np.median(pooled):.4f} m (mean {pooled.mean():.4f}), {np.mean(pooled <= 0.015):.0%} within 0.015 m; "
+                     f"per-seed medians {', '.join(f'{m:.3f}' for m in medians.values())} (largest {worst:.3f})")  # fmt: skip
+    return lines

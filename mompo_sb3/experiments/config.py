@@ -112,6 +112,7 @@ class Figure:
     grid: Mapping[str, Sequence[Any]] = field(default_factory=dict)
     measures: tuple[str, ...] = ()  # extra per-trial measures (mompo_sb3.experiments.trial.MEASURES)
     metric: str = "return_mean"  # what the curves show
+    threshold: float | None = None  # report where each variant's mean curve first reaches it
 
 
 @dataclass(frozen=True)

@@ -68,6 +68,7 @@ _add(
             "small": Budget(steps=16_000, eval_every=1_000, eval_episodes=5, seeds=10),
             "paper": Budget(steps=200_000, eval_every=5_000, eval_episodes=10, seeds=10),
         },
+        threshold=800.0,
     )
 )
 _add(
