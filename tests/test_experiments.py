@@ -70,8 +70,13 @@ def test_every_figure_expands_and_validates():
             assert all(Trial.from_dict(json.loads(json.dumps(t.to_dict()))) == t for t in trials), figure.name
         validate(expand(figure, "small", seeds=1))
     speedup = expand(get_figure("point_mass-teachers-speedup"), "small")
-    assert {t.variant for t in speedup} == {"no teachers", "two line teachers", "SAC"}
-    assert len(speedup) == 30  # >= 10 seeds per setting
+    assert {t.variant for t in speedup} == {
+        "no teachers",
+        "two line teachers",
+        "SAC",
+        "two line teachers, off-axis stddev x10",
+    }
+    assert len(speedup) == 40  # >= 10 seeds per setting
     stand = expand(get_figure("humanoid-stand-stand-teacher"), "paper", seeds=1)
     # no teacher: 4 sparsity panels; stand teacher: 4 panels x 3 bounds
     assert len(stand) == 4 + 12
@@ -121,6 +126,7 @@ def test_config_errors_before_anything_is_written(tmp_path):
             validate(expand(dataclasses.replace(figure, settings=(bad,), grid={}), "small", seeds=1))
     assert not any(tmp_path.iterdir())  # nothing written
     assert cli_main(["run", "nope", "--out", str(tmp_path)]) == 2
+    assert cli_main(["plot", "point_mass-composition", "--out", str(tmp_path)]) == 2  # nothing run yet
     assert cli_main(["run", "point_mass-composition", "--grid", "epsilon_task", "--out", str(tmp_path)]) == 2
 
 

@@ -74,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         budget = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes}
         trials, root = prepare(args.figure, args.scale, seeds=args.seeds, grid=_grid(args.grid), out=args.out,
                                check_teachers=args.command == "run", budget=budget)  # fmt: skip
+        if args.command != "run" and not (root / "sweep.json").is_file():
+            raise ConfigError(f"no sweep of {figure.name!r} at scale {args.scale!r} in {root}: run it first")
         if args.command == "run":
             print(f"{figure.name} ({args.scale}): {len(trials)} trials -> {root}", flush=True)
             if args.no_ray:

@@ -61,8 +61,15 @@ _add(
                 agent=POINT_MASS_AGENT,
                 teachers=LINE_TEACHERS,
                 teacher_epsilon=0.1,
-            ),  # fmt: skip
+            ),
             Setting("SAC", "mompo/point_mass-origin-v0", algo="sac", agent={"learning_starts": 1000}),
+            Setting(
+                "two line teachers, off-axis stddev x10",
+                "mompo/point_mass-origin-v0",
+                agent=POINT_MASS_AGENT,
+                teachers=AXIS_TEACHERS,
+                teacher_epsilon=0.1,
+            ),
         ),
         scales={
             "small": Budget(steps=16_000, eval_every=1_000, eval_episodes=5, seeds=10),
