@@ -26,6 +26,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import mompo_envs  # noqa: F401
 import mompo_teachers
 from mompo_sb3 import MOMPO, cli
+from mompo_sb3.experiments.trial import make_push_right_teacher
 
 SMALL_NETS = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
 
@@ -42,18 +43,6 @@ class Args:
 
 def parse_args(argv: list[str] | None = None) -> Args:
     return cli.parse_args(Args, __doc__, argv)
-
-
-def make_misleading_teacher(path: Path, env_id: str) -> Path:
-    """A MOMPO policy whose mean is (+0.8, 0) everywhere, stddev ~0.25: it drives into the wall."""
-    model = MOMPO("MlpPolicy", env_id, seed=123, policy_kwargs=SMALL_NETS)
-    with th.no_grad():
-        model.policy.actor.mean_head.weight.zero_()
-        model.policy.actor.mean_head.bias.copy_(th.tensor([0.8, 0.0]))
-        model.policy.actor.stddev_head.weight.zero_()
-        model.policy.actor.stddev_head.bias.fill_(-1.0)
-    model.save(path)
-    return path.with_suffix(".zip")
 
 
 class EpsilonRecorder(BaseCallback):
@@ -77,7 +66,7 @@ def main() -> None:
     th.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
     env_id = "mompo/point_mass-line-x-v0"
-    misleading = make_misleading_teacher(args.out / "misleading_teacher", env_id)
+    misleading = make_push_right_teacher(args.out / "misleading_teacher.zip")  # mean (+0.8, 0): into the wall
     teachers = {"helpful": mompo_teachers.path("point_mass-line-x"), "misleading": misleading}
     probe = np.random.default_rng(0).uniform(-0.29, 0.29, (256, 4)).astype(np.float32)
     probe[:, 2:] = 0.0

@@ -139,12 +139,19 @@ def analyse(root: Path, trials: Sequence[Trial] | None = None, title: str = "") 
     return {"rows": rows, "trials": status_rows, "figures": figures}
 
 
-def plot_curves(root: Path, rows: list[dict], metrics: Sequence[str], title: str) -> list[Path]:
-    """One PNG per metric: mean and 95% CI per variant, against env steps and against wall clock."""
+def _pyplot():
+    """matplotlib's pyplot on the headless Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_curves(root: Path, rows: list[dict], metrics: Sequence[str], title: str) -> list[Path]:
+    """One PNG per metric: mean and 95% CI per variant, against env steps and against wall clock."""
+    plt = _pyplot()
 
     written = []
     variants = list(dict.fromkeys(r["variant"] for r in rows))
@@ -179,10 +186,7 @@ def plot_curves(root: Path, rows: list[dict], metrics: Sequence[str], title: str
 
 def plot_trajectories(root: Path, trials: Sequence[Trial]) -> list[Path]:
     """The final evaluation's point_mass trajectories, one panel per finished trial (seed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     written = []
     for variant in dict.fromkeys(t.variant for t in trials):

@@ -159,46 +159,57 @@ _add(
         measures=("teacher_kl", "final_distance"),
     )
 )
+
+
+def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: TeacherSpec, label: str, grid: dict) -> Figure:
+    """A humanoid figure of the paper's usual shape: no teacher against one teacher, over a grid of bounds and sparsity."""
+    return Figure(
+        name=name,
+        title=title,
+        paper=paper,
+        settings=(
+            Setting("no teacher", env_id, preset="small-budget"),
+            Setting(label, env_id, preset="small-budget", teachers=(teacher,)),
+        ),
+        grid={**grid, "teacher_epsilon": [0.01, 0.1, 1.0]},
+        scales=HUMANOID_SCALES,
+    )
+
+
 _add(
-    Figure(
-        name="humanoid-stand-stand-teacher",
-        title="humanoid stand with a stand teacher, by reward sparsity",
-        paper="Humanoid domain, using a stand teacher (stand-stand figure): 10 seeds, epsilon_task = 0.1, "
+    _teacher_vs_none(
+        "humanoid-stand-stand-teacher",
+        "humanoid stand with a stand teacher, by reward sparsity",
+        "Humanoid domain, using a stand teacher (stand-stand figure): 10 seeds, epsilon_task = 0.1, "
         "epsilon_teacher in colours, panels of reward sparsity (stand_margin, upright_margin = 0: sparse).",
-        settings=(
-            Setting("no teacher", "mompo/humanoid-stand-v0", preset="small-budget"),
-            Setting("stand teacher", "mompo/humanoid-stand-v0", preset="small-budget", teachers=(STAND,)),
-        ),
-        grid={**SPARSITY, "teacher_epsilon": [0.01, 0.1, 1.0]},
-        scales=HUMANOID_SCALES,
+        "mompo/humanoid-stand-v0",
+        STAND,
+        "stand teacher",
+        SPARSITY,
     )
 )
 _add(
-    Figure(
-        name="humanoid-walk-stand-teacher",
-        title="humanoid walk with a stand teacher, by reward sparsity",
-        paper="Humanoid domain, using a stand teacher (walk-stand figure): teachers speed up early learning, "
+    _teacher_vs_none(
+        "humanoid-walk-stand-teacher",
+        "humanoid walk with a stand teacher, by reward sparsity",
+        "Humanoid domain, using a stand teacher (walk-stand figure): teachers speed up early learning, "
         "with a possible later crossover.",
-        settings=(
-            Setting("no teacher", "mompo/humanoid-walk-v0", preset="small-budget"),
-            Setting("stand teacher", "mompo/humanoid-walk-v0", preset="small-budget", teachers=(STAND,)),
-        ),
-        grid={**SPARSITY, "teacher_epsilon": [0.01, 0.1, 1.0]},
-        scales=HUMANOID_SCALES,
+        "mompo/humanoid-walk-v0",
+        STAND,
+        "stand teacher",
+        SPARSITY,
     )
 )
 _add(
-    Figure(
-        name="humanoid-walk-switching",
-        title="humanoid walk with the stand/walk teacher switched on head height",
-        paper="Humanoid domain, using stand and walk teachers (walk-mix figure): one teacher, the stand teacher "
+    _teacher_vs_none(
+        "humanoid-walk-switching",
+        "humanoid walk with the stand/walk teacher switched on head height",
+        "Humanoid domain, using stand and walk teachers (walk-mix figure): one teacher, the stand teacher "
         "below a head-height threshold and the walk teacher above; sparsity of walk_margin.",
-        settings=(
-            Setting("no teacher", "mompo/humanoid-walk-v0", preset="small-budget"),
-            Setting("stand/walk teacher", "mompo/humanoid-walk-v0", preset="small-budget", teachers=(STAND_THEN_WALK,)),
-        ),
-        grid={"env.walk_margin": [1.0, 0.0], "teacher_epsilon": [0.01, 0.1, 1.0]},
-        scales=HUMANOID_SCALES,
+        "mompo/humanoid-walk-v0",
+        STAND_THEN_WALK,
+        "stand/walk teacher",
+        {"env.walk_margin": [1.0, 0.0]},
     )
 )
 SPARSE_WALK = {"stand_margin": 0.0, "upright_margin": 0.0, "walk_margin": 0.0}

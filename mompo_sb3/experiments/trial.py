@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from mompo_sb3.experiments.config import ConfigError, Setting, TeacherSpec, Trial, resolve_teacher_source
+from mompo_sb3.presets import _action_repeat
 
 #: Extra per-evaluation measures a figure may ask for (``Figure.measures``).
 MEASURES = ("final_distance", "teacher_kl", "learned_epsilon")
@@ -114,10 +115,6 @@ def build_agent(setting: Setting, seed: int, env, cache_dir: Path | None):
     if setting.preset is not None:
         return MOMPO.preset(setting.preset, "MlpPolicy", env, seed=seed, **kwargs)
     return MOMPO("MlpPolicy", env, seed=seed, **kwargs)
-
-
-def _action_repeat(env) -> int:
-    return int(getattr(env.unwrapped, "action_repeat", 1))
 
 
 def _diag_gaussian_kl(mu_p, std_p, mu_q, std_q) -> np.ndarray:  # KL(p || q) per state, summed over dimensions
@@ -228,7 +225,7 @@ def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path 
     th.set_num_threads(threads)
     setting, budget = trial.setting, trial.budget
     env = Monitor(make_env(setting))
-    repeat = _action_repeat(env)
+    repeat = _action_repeat(env) or 1  # control steps per agent step (suite envs); 1 for other envs
     model = build_agent(setting, trial.seed, env, cache_dir)
     cache: dict[str, Any] = {"cache_dir": cache_dir}
     eval_path = trial_dir / "eval.csv"
