@@ -15,7 +15,10 @@ the median of the paired ratios (with their range), the times the medians of the
 
 ``small-budget`` is ``MOMPO.preset("small-budget", ...)`` (docs/humanoid.md): its own networks
 (state-encoding residual critic, 101 atoms on [0, 200]) with the same objectives;
-``small-budget-fp32`` the same networks without the bf16/compiled options.
+``small-budget-fp32`` the same networks without the bf16/compiled options; ``small-budget-n10``
+(10 action samples), ``small-budget-expansion2`` (residual blocks 256 -> 512 -> 256) and
+``small-budget-lean`` (both) are cheaper variants whose learning is not measured.
+``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch).
 """
 
 from __future__ import annotations
@@ -103,6 +106,12 @@ class Args:
         default=None, metadata={"help": "MOMPO variants (default: the paper's four)"}
     )
     target_ms: float | None = dataclasses.field(default=None, metadata={"help": "also report each variant against this ms"})
+    teacher: bool = dataclasses.field(
+        default=True,
+        metadata={
+            "help": "the frozen Gaussian teacher objective (--no-teacher: the task and the action penalty only, as learning from scratch)"
+        },
+    )
 
 
 def main() -> None:
@@ -115,12 +124,21 @@ def main() -> None:
     net_arch = dict(pi=[256, 256, 256], qf=[512, 512, 256])
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
     settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16_target=True, compile_target=False)}
-    presets = {"small-budget": {}, "small-budget-fp32": dict(bf16_target=False, bf16_critic=False, compile_update=False)}
+    lean_encoder = {"critic_encoder": {"width": 256, "blocks": 2, "expansion": 2}}
+    presets = {
+        "small-budget": {},
+        "small-budget-fp32": dict(bf16_target=False, bf16_critic=False, compile_update=False),
+        # cheaper variants (not the preset's, not measured for learning): fewer action samples, a narrower block
+        "small-budget-n10": dict(n_action_samples=10),
+        "small-budget-expansion2": dict(policy_kwargs=lean_encoder),
+        "small-budget-lean": dict(n_action_samples=10, policy_kwargs=lean_encoder),
+    }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)
     if unknown:
         raise SystemExit(f"unknown variants {sorted(unknown)}; choose from {sorted([*settings, *presets])}")
-    common = dict(buffer_size=20_000, value_objectives=[FrozenGaussianObjective()], n_steps=1, seed=0,
+    objectives = [FrozenGaussianObjective()] if args.teacher else []
+    common = dict(buffer_size=20_000, value_objectives=objectives, n_steps=1, seed=0,
                   tune_allocator=args.allocator == "tuned")  # fmt: skip
     variants = {
         name: MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **common, **presets[name])
@@ -144,7 +162,8 @@ def main() -> None:
         for name, values in times.items():
             print(f"{name:<18}", " ".join(f"{1000 * v:5.1f}" for v in values))
     print(
-        f"allocator={args.allocator} threads={args.threads} batch=256 N=20 obs={OBS_DIM} act={ACT_DIM} "
+        f"allocator={args.allocator} threads={args.threads} batch=256 N=20 (n10/lean: 10) obs={OBS_DIM} act={ACT_DIM} "
+        f"objectives: task + action penalty{' + a frozen Gaussian teacher' if args.teacher else ''} "
         f"({args.rounds} rounds x {args.updates} updates; ms: median; ratio: median of paired ratios [min, max])"
     )
     print(f"{'update':<24}{'ms/update':>10}{'ratio vs SAC':>14}")

@@ -212,6 +212,31 @@ _add(
         {"env.walk_margin": [1.0, 0.0]},
     )
 )
+#: the small-budget recipe of the humanoid-stand runs (docs/humanoid.md): the preset with lr 3e-4 and n-step 3
+HUMANOID_RECIPE = {"learning_rate": 3e-4, "n_steps": 3}
+_add(
+    Figure(
+        name="humanoid-stand-from-scratch",
+        title="humanoid stand from scratch: MOMPO's small-budget preset against SB3's SAC",
+        paper="Not a figure of the paper: the reference for learning the humanoid on a small budget (issue 8). "
+        "MOMPO's small-budget recipe against SB3's SAC with its defaults and with the paper's network sizes, same "
+        "env steps.",
+        settings=(
+            Setting("MOMPO small-budget", "mompo/humanoid-stand-v0", preset="small-budget", agent=HUMANOID_RECIPE),
+            Setting("SAC (SB3 defaults)", "mompo/humanoid-stand-v0", algo="sac"),
+            Setting(
+                "SAC (paper network sizes)",
+                "mompo/humanoid-stand-v0",
+                algo="sac",
+                agent={"policy_kwargs": {"net_arch": {"pi": [256, 256, 256], "qf": [512, 512, 256]}}},
+            ),
+        ),
+        scales={
+            "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3),
+            "paper": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=10),
+        },
+    )
+)
 SPARSE_WALK = {"stand_margin": 0.0, "upright_margin": 0.0, "walk_margin": 0.0}
 _add(
     Figure(
