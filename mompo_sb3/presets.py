@@ -93,7 +93,7 @@ def build_preset_kwargs(name: str, env: Any, env_kwargs: Mapping[str, Any] | Non
             f"env_kwargs={dict(env_kwargs)!r} apply to the suite's ids ('mompo/...') only; got env {env!r}: make the env yourself"
         )
     if preset.fit_support and not {"v_min", "v_max"} <= set(kwargs):
-        repeat = _action_repeat(env)
+        repeat = suite_action_repeat(env)
         if repeat is None:
             raise ValueError(
                 f"preset {name!r} fits the critic support to the suite's rewards ([0, 1] per control step); for env {env!r} "
@@ -105,7 +105,7 @@ def build_preset_kwargs(name: str, env: Any, env_kwargs: Mapping[str, Any] | Non
     return kwargs, env
 
 
-def _action_repeat(env: Any) -> int | None:
+def suite_action_repeat(env: Any) -> int | None:
     """The action repeat of a suite env (a Gymnasium env or a VecEnv of them), None for other envs."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
@@ -119,4 +119,4 @@ def _action_repeat(env: Any) -> int | None:
     return int(unwrapped.action_repeat) if isinstance(unwrapped, DmControlEnv) else None
 
 
-__all__ = ["PRESETS", "Preset", "build_preset_kwargs", "get_preset"]
+__all__ = ["PRESETS", "Preset", "build_preset_kwargs", "get_preset", "suite_action_repeat"]

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from mompo_sb3.experiments.config import ConfigError, Setting, TeacherSpec, Trial, resolve_teacher_source
-from mompo_sb3.presets import _action_repeat
+from mompo_sb3.presets import suite_action_repeat
 
 #: Extra per-evaluation measures a figure may ask for (``Figure.measures``).
 MEASURES = ("final_distance", "teacher_kl", "learned_epsilon")
@@ -225,7 +225,7 @@ def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path 
     th.set_num_threads(threads)
     setting, budget = trial.setting, trial.budget
     env = Monitor(make_env(setting))
-    repeat = _action_repeat(env) or 1  # control steps per agent step (suite envs); 1 for other envs
+    repeat = suite_action_repeat(env) or 1  # control steps per agent step (suite envs); 1 for other envs
     model = build_agent(setting, trial.seed, env, cache_dir)
     cache: dict[str, Any] = {"cache_dir": cache_dir}
     eval_path = trial_dir / "eval.csv"
