@@ -84,6 +84,10 @@ def test_every_figure_expands_and_validates():
         t for t in stand if t.grid_values.get("env.stand_margin") == 0.0 and t.grid_values.get("env.upright_margin") == 0.0
     ]
     assert all(t.setting.env_kwargs["stand_margin"] == 0.0 for t in sparse)
+    # --setting: a subset of the figure's settings, the same trials as in the whole figure
+    only = expand(get_figure("point_mass-teachers-speedup"), "small", settings=["SAC", "no teachers"])
+    assert {t.variant for t in only} == {"SAC", "no teachers"} and len(only) == 20
+    assert {t.trial_id for t in only} <= {t.trial_id for t in speedup}
 
 
 def test_config_errors_before_anything_is_written(tmp_path):
@@ -91,6 +95,8 @@ def test_config_errors_before_anything_is_written(tmp_path):
         prepare("nope", out=tmp_path)
     with pytest.raises(ConfigError, match="no grid key 'env.walk_margin'.*its grid keys"):
         prepare("point_mass-negative-bound", grid={"env.walk_margin": [0.0]}, out=tmp_path)
+    with pytest.raises(ConfigError, match="has no setting 'SACC'; its settings: \\['no teachers'"):
+        prepare("point_mass-teachers-speedup", settings=["SACC"], out=tmp_path)
     with pytest.raises(ConfigError, match="no scale 'huge'"):
         prepare("point_mass-composition", scale="huge", out=tmp_path)
     with pytest.raises(ConfigError, match="budget steps must be an integer >= 1, got 0"):

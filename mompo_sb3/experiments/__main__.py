@@ -51,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--scale", default="small", help="small (this machine) or paper (a cluster)")
         p.add_argument("--seeds", type=int, default=None, help="seeds per setting (default: the scale's)")
         p.add_argument("--grid", action="append", default=[], metavar="KEY=JSON_LIST", help="override a grid key's values")
+        p.add_argument("--setting", action="append", default=None, metavar="LABEL",
+                       help="only this setting (its label, as `list` shows; repeatable)")
         p.add_argument("--steps", type=int, default=None, help="env steps per trial (default: the scale's)")
         p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations (default: the scale's)")
         p.add_argument("--eval-episodes", type=int, default=None)
@@ -66,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
             for fig in FIGURES.values():
                 counts = ", ".join(f"{scale}: {len(expand(fig, scale))} trials" for scale in fig.scales)
                 print(f"{fig.name}\n    {fig.title}\n    {counts}")
+                print("    settings: " + "; ".join(repr(s.label) for s in fig.settings))
             return 0
         from mompo_sb3.experiments.analysis import analyse, crossing_report, final_distance_report
         from mompo_sb3.experiments.sweep import prepare, run_ray, run_serial
@@ -73,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         figure = get_figure(args.figure)
         budget = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes}
         trials, root = prepare(args.figure, args.scale, seeds=args.seeds, grid=_grid(args.grid), out=args.out,
-                               check_teachers=args.command == "run", budget=budget)  # fmt: skip
+                               check_teachers=args.command == "run", budget=budget, settings=args.setting)  # fmt: skip
         if args.command != "run" and not (root / "sweep.json").is_file():
             raise ConfigError(f"no sweep of {figure.name!r} at scale {args.scale!r} in {root}: run it first")
         if args.command == "run":

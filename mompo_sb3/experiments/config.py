@@ -185,11 +185,12 @@ def expand(
     seeds: int | None = None,
     grid: Mapping[str, Sequence[Any]] | None = None,
     budget: Mapping[str, int] | None = None,
+    settings: Sequence[str] | None = None,
 ) -> list[Trial]:
     """Every trial of ``figure`` at ``scale``: settings x grid x seeds.
 
     ``seeds``, ``grid`` (values of the figure's own grid keys) and ``budget`` (``steps``, ``eval_every``,
-    ``eval_episodes``) override the figure's.
+    ``eval_episodes``) override the figure's; ``settings`` (labels) keeps only those settings.
     """
     if scale not in figure.scales:
         raise ConfigError(f"figure {figure.name!r} has no scale {scale!r}; its scales: {sorted(figure.scales)}")
@@ -215,8 +216,16 @@ def expand(
         apply_grid_value(figure.settings[0], key, None)  # the key's form
         if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
             raise ConfigError(f"grid key {key!r}: expected a non-empty list of values, got {values!r}")
+    chosen = figure.settings
+    if settings is not None:
+        labels = [s.label for s in figure.settings]
+        unknown = [label for label in settings if label not in labels]
+        if unknown or not settings:
+            raise ConfigError(f"figure {figure.name!r} has no setting {unknown[0] if unknown else '(none given)'!r}; "
+                              f"its settings: {labels}")  # fmt: skip
+        chosen = tuple(s for s in figure.settings if s.label in settings)
     trials, variants = [], set()
-    for setting in figure.settings:
+    for setting in chosen:
         keys = [k for k in the_grid if not (k == "teacher_epsilon" and not setting.teachers)]
         keys = [k for k in keys if not (k == "epsilon_task" and setting.algo == "sac")]
         for values in itertools.product(*(the_grid[k] for k in keys)):

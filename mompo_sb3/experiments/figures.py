@@ -224,6 +224,15 @@ _add(
         settings=(
             Setting("MOMPO small-budget", "mompo/humanoid-stand-v0", preset="small-budget", agent=HUMANOID_RECIPE),
             Setting("SAC (SB3 defaults)", "mompo/humanoid-stand-v0", algo="sac"),
+            # SAC at MOMPO's update budget (action repeat 2, one update per 2 agent steps): what fits in 2 hours
+            # here (SB3's defaults, one update per control step, take ~4x as many updates: ~6 hours for 1M steps)
+            Setting(
+                "SAC (same update budget)",
+                "mompo/humanoid-stand-v0",
+                algo="sac",
+                env_kwargs={"action_repeat": 2},
+                agent={"train_freq": 2, "gradient_steps": 1, "learning_starts": 5000},
+            ),
             Setting(
                 "SAC (paper network sizes)",
                 "mompo/humanoid-stand-v0",

@@ -32,12 +32,13 @@ def prepare(
     out: Path = Path("outputs/experiments"),
     check_teachers: bool = True,
     budget: Mapping[str, int] | None = None,
+    settings: Sequence[str] | None = None,
 ) -> tuple[list[Trial], Path]:
     """The figure's trials, validated, and its sweep folder (nothing is written before validation passes)."""
     from mompo_sb3.experiments.figures import get_figure
 
     figure = get_figure(figure_name)
-    trials = expand(figure, scale, seeds=seeds, grid=grid, budget=budget)
+    trials = expand(figure, scale, seeds=seeds, grid=grid, budget=budget, settings=settings)
     validate(trials, check_teachers=check_teachers)
     return trials, sweep_dir(out, figure.name, scale)
 
