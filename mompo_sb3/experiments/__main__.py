@@ -51,8 +51,13 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--scale", default="small", help="small (this machine) or paper (a cluster)")
         p.add_argument("--seeds", type=int, default=None, help="seeds per setting (default: the scale's)")
         p.add_argument("--grid", action="append", default=[], metavar="KEY=JSON_LIST", help="override a grid key's values")
-        p.add_argument("--setting", action="append", default=None, metavar="LABEL",
-                       help="only this setting (its label, as `list` shows; repeatable)")
+        p.add_argument(
+            "--setting",
+            action="append",
+            default=None,
+            metavar="LABEL",
+            help="only this setting (its label, as `list` shows; repeatable)",
+        )
         p.add_argument("--steps", type=int, default=None, help="env steps per trial (default: the scale's)")
         p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations (default: the scale's)")
         p.add_argument("--eval-episodes", type=int, default=None)
