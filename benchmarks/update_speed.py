@@ -17,7 +17,8 @@ the median of the paired ratios (with their range), the times the medians of the
 (state-encoding residual critic, 101 atoms on [0, 200]) with the same objectives;
 ``small-budget-fp32`` the same networks without the bf16/compiled options; ``small-budget-n10``
 (10 action samples), ``small-budget-expansion2`` (residual blocks 256 -> 512 -> 256) and
-``small-budget-lean`` (both) are cheaper variants whose learning is not measured.
+``small-budget-lean`` (both) and ``small-budget-b128`` (batch 128) are cheaper variants whose learning
+is not measured.
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch).
 """
 
@@ -82,7 +83,7 @@ def fill(model, n: int, rng: np.random.Generator) -> None:
 
 def time_updates(model, updates: int) -> float:
     start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=256)
+    model.train(gradient_steps=updates, batch_size=model.batch_size)
     return (time.perf_counter() - start) / updates
 
 
@@ -132,6 +133,7 @@ def main() -> None:
         "small-budget-n10": dict(n_action_samples=10),
         "small-budget-expansion2": dict(policy_kwargs=lean_encoder),
         "small-budget-lean": dict(n_action_samples=10, policy_kwargs=lean_encoder),
+        "small-budget-b128": dict(batch_size=128),
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)
@@ -162,7 +164,7 @@ def main() -> None:
         for name, values in times.items():
             print(f"{name:<18}", " ".join(f"{1000 * v:5.1f}" for v in values))
     print(
-        f"allocator={args.allocator} threads={args.threads} batch=256 N=20 (n10/lean: 10) obs={OBS_DIM} act={ACT_DIM} "
+        f"allocator={args.allocator} threads={args.threads} batch=256 (b128: 128) N=20 (n10/lean: 10) obs={OBS_DIM} act={ACT_DIM} "
         f"objectives: task + action penalty{' + a frozen Gaussian teacher' if args.teacher else ''} "
         f"({args.rounds} rounds x {args.updates} updates; ms: median; ratio: median of paired ratios [min, max])"
     )

@@ -26,6 +26,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -40,14 +41,21 @@ from mompo_sb3.runtime import FAST_OPTIONS
 
 
 def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
-    """Deterministic evaluation: returns, and for point_mass the fraction ending within the target."""
+    """Deterministic evaluation: returns, the policy's saturation, and for point_mass the fraction
+    ending within the target.
+
+    ``saturated``: the fraction of (state, action dimension) pairs of the episodes whose policy
+    mean lies outside the action bounds (normalised units), where every sampled action is clipped
+    to the same bound and that joint no longer explores.
+    """
     env = gym.make(env_id, **(env_kwargs or {}))
-    returns, final_distances, lengths = [], [], []
+    returns, final_distances, lengths, visited = [], [], [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed + 10_000 + episode)
         total, done, steps = 0.0, False, 0
         info: dict = {}
         while not done:
+            visited.append(obs)
             action, _ = model.predict(obs, deterministic=True)
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
@@ -62,6 +70,7 @@ def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int, env_kwargs: di
         "return_mean": float(np.mean(returns)),
         "return_std": float(np.std(returns)),
         "episode_length_mean": float(np.mean(lengths)),
+        "saturated": saturation(model, visited),
     }
     if final_distances:
         target = env.unwrapped.target_size  # type: ignore[attr-defined]
@@ -124,10 +133,24 @@ def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) ->
     return float(q.mean()), float(returns[:keep].mean())
 
 
+def saturation(model: MOMPO, observations: list) -> float:
+    """Fraction of the policy's mean components outside [-1, 1] (normalised units) on these observations
+    (a list of the env's observations, arrays or dicts of arrays)."""
+    if isinstance(observations[0], dict):
+        batch: Any = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
+    else:
+        batch = np.stack(observations)
+    with th.no_grad():
+        obs, _ = model.policy.obs_to_tensor(batch)
+        mean, _ = model.policy.distribution(obs)
+    return float((mean.abs() > 1.0).float().mean())
+
+
 class EvalLog(BaseCallback):
     """Every ``eval_freq`` control steps: deterministic evaluation and the critic check, one CSV row each."""
 
-    FIELDS = ("control_steps", "agent_steps", "updates", "wall_s", "return_mean", "return_std", "q_mean", "mc_return")
+    FIELDS = ("control_steps", "agent_steps", "updates", "wall_s", "return_mean", "return_std", "q_mean", "mc_return",
+              "saturated")  # fmt: skip
 
     def __init__(self, env_id: str, env_kwargs: dict, path: Path, eval_freq: int, episodes: int, seed: int,
                  start_time: float, wall_offset: float = 0.0) -> None:  # fmt: skip
@@ -143,6 +166,9 @@ class EvalLog(BaseCallback):
         self.next_at = (control // self.eval_freq + 1) * self.eval_freq
         if not self.path.exists():
             self.path.write_text(",".join(self.FIELDS) + "\n")
+        # a resumed run keeps its file's columns (older files have no ``saturated``)
+        header = self.path.read_text().split("\n", 1)[0].split(",")
+        self.fields = [f for f in header if f in self.FIELDS] or list(self.FIELDS)
 
     def _on_step(self) -> bool:
         assert isinstance(self.model, MOMPO)
@@ -153,10 +179,19 @@ class EvalLog(BaseCallback):
         result = evaluate(self.model, self.env_id, self.episodes, self.seed, self.env_kwargs)
         check_env = gym.make(self.env_id, **self.env_kwargs)
         q_mean, mc_return = critic_check(self.model, check_env, self.seed + 777 + control)
-        row = (control, self.model.num_timesteps, self.model._n_updates, round(time.time() - self.start_time + self.wall_offset, 1),
-               round(result["return_mean"], 2), round(result["return_std"], 2), round(q_mean, 3), round(mc_return, 3))  # fmt: skip
+        values = {
+            "control_steps": control,
+            "agent_steps": self.model.num_timesteps,
+            "updates": self.model._n_updates,
+            "wall_s": round(time.time() - self.start_time + self.wall_offset, 1),
+            "return_mean": round(result["return_mean"], 2),
+            "return_std": round(result["return_std"], 2),
+            "q_mean": round(q_mean, 3),
+            "mc_return": round(mc_return, 3),
+            "saturated": round(result["saturated"], 3),
+        }
         with open(self.path, "a") as f:
-            f.write(",".join(str(v) for v in row) + "\n")
+            f.write(",".join(str(values[k]) for k in self.fields) + "\n")
         if result["return_mean"] > self.best:
             self.best = result["return_mean"]
             self.model.save(self.path.parent / "best_model")

@@ -289,3 +289,32 @@ def test_teacher_stddev_scale_per_action_dimension():
     for bad in ([1.0, 2.0, 3.0], [1.0, 0.0], [float("nan"), 1.0]):
         with pytest.raises(ValueError, match="stddev scale .* needs 2 finite values > 0"):
             mompo_teachers.load("point_mass-line-x").with_stddev_scale(bad)
+
+
+def test_training_evaluation_reports_saturation_and_keeps_an_old_csv_header(tmp_path):
+    """``saturated`` counts the mean components outside the bounds; a resumed run's older eval.csv keeps its columns."""
+    from mompo_teachers.train import EvalLog, evaluate
+
+    model = MOMPO("MlpPolicy", gym.make("mompo/point_mass-origin-v0"), **SMALL)
+    actor = model.policy.actor
+    with th.no_grad():  # mean = (2, 0) in every state: one of the two dimensions saturated
+        actor.mean_head.weight.zero_()
+        actor.mean_head.bias.copy_(th.tensor([2.0, 0.0]))
+    result = evaluate(model, "mompo/point_mass-origin-v0", episodes=1, seed=0)
+    assert result["saturated"] == 0.5
+    with th.no_grad():
+        actor.mean_head.bias.copy_(th.tensor([-0.9, 0.5]))
+    assert evaluate(model, "mompo/point_mass-origin-v0", episodes=1, seed=0)["saturated"] == 0.0
+
+    old = tmp_path / "eval.csv"
+    old.write_text(
+        "control_steps,agent_steps,updates,wall_s,return_mean,return_std,q_mean,mc_return\n1,1,0,0.1,0.0,0.0,0.0,0.0\n"
+    )
+    log = EvalLog("mompo/point_mass-origin-v0", {}, old, eval_freq=10, episodes=1, seed=0, start_time=0.0)
+    log.init_callback(model)
+    log._on_training_start()
+    assert log.fields == list(EvalLog.FIELDS[:-1])  # no "saturated" column appended to an old file
+    fresh = EvalLog("mompo/point_mass-origin-v0", {}, tmp_path / "new.csv", eval_freq=10, episodes=1, seed=0, start_time=0.0)
+    fresh.init_callback(model)
+    fresh._on_training_start()
+    assert (tmp_path / "new.csv").read_text().startswith(",".join(EvalLog.FIELDS) + "\n")
