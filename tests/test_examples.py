@@ -56,6 +56,28 @@ def test_render_policies_side_by_side(tmp_path):
     assert imageio.imread(tmp_path / "clip.png").shape[:2] == (2 * 48, 3 * 64)
 
 
+def test_checkpoint_diagnostics_reads_a_run(tmp_path):
+    """One row per checkpoint, in step order, control steps = agent steps x action repeat; saturation in [0, 1]."""
+    import csv
+
+    import torch as th
+
+    model = MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", policy_kwargs=dict(net_arch=dict(pi=[8], qf=[8])))
+    (tmp_path / "run" / "checkpoints").mkdir(parents=True)
+    model.save(tmp_path / "run" / "checkpoints" / "teacher_20_steps")
+    with th.no_grad():  # every mean component at 3: all saturated
+        model.policy.actor.mean_head.weight.zero_()
+        model.policy.actor.mean_head.bias.fill_(3.0)
+    model.save(tmp_path / "run" / "checkpoints" / "teacher_100_steps")
+    out = tmp_path / "diag.csv"
+    run_example("examples/checkpoint_diagnostics.py", str(tmp_path / "run"), "--env", "mompo/point_mass-origin-v0",
+                "--action-repeat", "1", "--episodes", "1", "--out", str(out))  # fmt: skip
+    rows = list(csv.DictReader(out.read_text().splitlines()))
+    assert [int(r["control_steps"]) for r in rows] == [20, 100]
+    assert float(rows[0]["saturated"]) < 0.5 and float(rows[1]["saturated"]) == 1.0
+    assert int(rows[1]["dims_saturated_90pct"]) == 2
+
+
 @pytest.mark.parametrize("name", ["point_mass-line-x", "point_mass-line-y"])
 def test_shipped_line_teachers_reach_their_line(name):
     assert name in mompo_teachers.available()
