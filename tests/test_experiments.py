@@ -179,6 +179,22 @@ def test_serial_sweep_records_a_failed_trial_and_goes_on(tmp_path, tiny_figure):
     assert (root / "trajectories_ok.png").is_file() and (root / "return_mean.png").is_file()
 
 
+def test_cli_runs_one_setting_and_the_folder_still_describes_the_figure(tmp_path, tiny_figure, capsys):
+    """``run --setting ok``: only that setting's trial runs; sweep.json and trials.csv list every trial."""
+    assert cli_main(["run", "tiny", "--setting", "ok", "--no-ray", "--out", str(tmp_path)]) == 0
+    assert "1 of 2 trials" in capsys.readouterr().out
+    root = tmp_path / "tiny" / "small"
+    assert (root / "trials" / "ok__s0" / "result.json").is_file()
+    assert not (root / "trials" / "broken__s0").exists()  # not run, so not failed either
+    from mompo_sb3.experiments.sweep import load_sweep
+
+    assert {t.trial_id for t in load_sweep(root)} == {"ok__s0", "broken__s0"}
+    status = {r["trial_id"]: r["status"] for r in csv.DictReader((root / "trials.csv").read_text().splitlines())}
+    assert status == {"ok__s0": "done", "broken__s0": "not run"}
+    assert cli_main(["run", "tiny", "--setting", "okk", "--no-ray", "--out", str(tmp_path)]) == 2
+    assert "has no setting 'okk'" in capsys.readouterr().err
+
+
 def test_ray_tune_sweep_end_to_end_and_resume(tmp_path, monkeypatch):
     """Two point_mass trials through Ray Tune; a rerun skips them; a grown grid runs only the new trial."""
     pytest.importorskip("ray.tune")

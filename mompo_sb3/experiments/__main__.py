@@ -51,13 +51,6 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--scale", default="small", help="small (this machine) or paper (a cluster)")
         p.add_argument("--seeds", type=int, default=None, help="seeds per setting (default: the scale's)")
         p.add_argument("--grid", action="append", default=[], metavar="KEY=JSON_LIST", help="override a grid key's values")
-        p.add_argument(
-            "--setting",
-            action="append",
-            default=None,
-            metavar="LABEL",
-            help="only this setting (its label, as `list` shows; repeatable)",
-        )
         p.add_argument("--steps", type=int, default=None, help="env steps per trial (default: the scale's)")
         p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations (default: the scale's)")
         p.add_argument("--eval-episodes", type=int, default=None)
@@ -67,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
             p.add_argument("--threads", type=int, default=1, help="torch threads (and Ray CPUs) per trial")
             p.add_argument("--no-ray", action="store_true", help="run the trials one after the other in this process")
+            p.add_argument("--setting", action="append", default=None, metavar="LABEL",
+                           help="run only this setting's trials (its label, as `list` shows; repeatable); "
+                           "the folder's tables and figures still cover the whole figure")  # fmt: skip
     args = parser.parse_args(argv)
     try:
         if args.command == "list":
@@ -76,20 +72,24 @@ def main(argv: list[str] | None = None) -> int:
                 print("    settings: " + "; ".join(repr(s.label) for s in fig.settings))
             return 0
         from mompo_sb3.experiments.analysis import analyse, crossing_report, final_distance_report
-        from mompo_sb3.experiments.sweep import prepare, run_ray, run_serial
+        from mompo_sb3.experiments.sweep import prepare, run_ray, run_serial, write_sweep
 
         figure = get_figure(args.figure)
         budget = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes}
-        trials, root = prepare(args.figure, args.scale, seeds=args.seeds, grid=_grid(args.grid), out=args.out,
-                               check_teachers=args.command == "run", budget=budget, settings=args.setting)  # fmt: skip
+        common = {"seeds": args.seeds, "grid": _grid(args.grid), "out": args.out, "budget": budget}
+        subset = args.setting if args.command == "run" else None
+        # the whole figure's trials: what the sweep folder's tables and figures describe
+        trials, root = prepare(args.figure, args.scale, check_teachers=args.command == "run" and subset is None, **common)
         if args.command != "run" and not (root / "sweep.json").is_file():
             raise ConfigError(f"no sweep of {figure.name!r} at scale {args.scale!r} in {root}: run it first")
         if args.command == "run":
-            print(f"{figure.name} ({args.scale}): {len(trials)} trials -> {root}", flush=True)
+            selected = trials if subset is None else prepare(args.figure, args.scale, settings=subset, **common)[0]
+            print(f"{figure.name} ({args.scale}): {len(selected)} of {len(trials)} trials -> {root}", flush=True)
             if args.no_ray:
-                run_serial(trials, root, threads=args.threads)
+                run_serial(selected, root, threads=args.threads)
             else:
-                run_ray(trials, root, address=args.address, cpus=args.cpus, threads=args.threads)
+                run_ray(selected, root, address=args.address, cpus=args.cpus, threads=args.threads)
+            write_sweep(root, trials)
         result = analyse(root, trials, title=figure.title)
         print(_summary(result, figure.metric))
         if figure.threshold is not None and result["rows"]:

@@ -43,7 +43,8 @@ def prepare(
     return trials, sweep_dir(out, figure.name, scale)
 
 
-def _write_sweep(root: Path, trials: Sequence[Trial]) -> None:
+def write_sweep(root: Path, trials: Sequence[Trial]) -> None:
+    """The sweep folder and its ``sweep.json`` (the trials it describes)."""
     root.mkdir(parents=True, exist_ok=True)
     (root / "trials").mkdir(exist_ok=True)
     data = {"figure": trials[0].figure, "scale": trials[0].scale, "trials": [t.to_dict() for t in trials]}
@@ -59,7 +60,7 @@ def load_sweep(root: Path) -> list[Trial]:
 
 def run_serial(trials: Sequence[Trial], root: Path, threads: int = 1) -> dict[str, str]:
     """Trials one after the other in this process; a failing trial is recorded and the sweep goes on."""
-    _write_sweep(root, trials)
+    write_sweep(root, trials)
     status = {}
     for i, trial in enumerate(trials):
         print(f"[{i + 1}/{len(trials)}] {trial.trial_id}", flush=True)
@@ -98,7 +99,7 @@ def run_ray(
     except ImportError as err:
         raise ImportError('Ray Tune is an optional extra: pip install -e ".[ray]" (or run with --no-ray)') from err
 
-    _write_sweep(root, trials)
+    write_sweep(root, trials)
     os.environ.setdefault("RAY_CHDIR_TO_TRIAL_DIR", "0")  # trials keep the driver's working directory
     if not ray.is_initialized():
         if address is not None:
