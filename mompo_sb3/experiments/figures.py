@@ -212,8 +212,16 @@ _add(
         {"env.walk_margin": [1.0, 0.0]},
     )
 )
-#: the small-budget recipe of the humanoid-stand runs (docs/humanoid.md): the preset with lr 3e-4 and n-step 3
-HUMANOID_RECIPE = {"learning_rate": 3e-4, "n_steps": 3}
+#: the small-budget recipe of the humanoid-stand runs (docs/humanoid.md): the preset with lr 3e-4 and n-step 3,
+#: and run 6's exploration settings (stddev bound 2e-4, initial stddev 0.3, action-penalty bound 0.02: no
+#: saturated joints, same return as run 3; docs/results/humanoid-stand/summary.md)
+HUMANOID_RECIPE = {
+    "learning_rate": 3e-4,
+    "n_steps": 3,
+    "epsilon_stddev": 2e-4,
+    "action_penalty_epsilon": 0.02,
+    "policy_kwargs": {"init_std": 0.3},
+}
 _add(
     Figure(
         name="humanoid-stand-from-scratch",
