@@ -17,12 +17,13 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import gymnasium as gym
-import numpy as np
 import torch as th
 
-import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, cli
+from mompo_teachers.train import evaluate
+
+#: the columns taken from ``mompo_teachers.train.evaluate`` (the same episodes as a training run's evaluations)
+FIELDS = ("return_mean", "saturated", "dims_saturated_90pct", "stddev", "mean_abs")
 
 
 @dataclass
@@ -38,43 +39,21 @@ class Args:
     out: str = "outputs/checkpoint_diagnostics.csv"
 
 
+def agent_steps_of(path: Path) -> int | None:
+    match = re.search(r"_(\d+)_steps\.zip$", path.name)
+    return int(match.group(1)) if match else None
+
+
 def checkpoints(run: Path) -> list[tuple[int, Path]]:
+    """(agent steps, zip) in step order; one zip given: its steps from the name (0 if it has none)."""
     if run.suffix == ".zip":
-        return [(0, run)]
-    found = []
-    for path in (run / "checkpoints").glob("*_steps.zip"):
-        match = re.search(r"_(\d+)_steps\.zip$", path.name)
-        if match:
-            found.append((int(match.group(1)), path))
+        if not run.is_file():
+            raise SystemExit(f"no such checkpoint: {run}")
+        return [(agent_steps_of(run) or 0, run)]
+    found = [(steps, p) for p in (run / "checkpoints").glob("*_steps.zip") if (steps := agent_steps_of(p)) is not None]
     if not found:
         raise SystemExit(f"no checkpoints (*_<steps>_steps.zip) under {run / 'checkpoints'}")
     return sorted(found)
-
-
-def diagnose(model: MOMPO, env_id: str, env_kwargs: dict, episodes: int, seed: int) -> dict[str, float]:
-    env = gym.make(env_id, **env_kwargs)
-    returns, visited = [], []
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=seed + 10_000 + episode)
-        done, total = False, 0.0
-        while not done:
-            visited.append(obs)
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, _ = env.step(action)
-            total += float(reward)
-            done = terminated or truncated
-        returns.append(total)
-    with th.no_grad():
-        obs_tensor, _ = model.policy.obs_to_tensor(np.stack(visited))
-        mean, stddev = model.policy.distribution(obs_tensor)
-    per_dim = (mean.abs() > 1.0).float().mean(dim=0)
-    return {
-        "return_mean": float(np.mean(returns)),
-        "saturated": float(per_dim.mean()),
-        "dims_saturated_90pct": int((per_dim >= 0.9).sum()),
-        "stddev": float(stddev.mean()),
-        "mean_abs": float(mean.abs().mean()),
-    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -85,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     for agent_steps, path in checkpoints(Path(args.run)):
         model = MOMPO.load(path, device="cpu")
         row = {"control_steps": agent_steps * args.action_repeat, "checkpoint": path.name}
-        row.update(diagnose(model, args.env, env_kwargs, args.episodes, args.seed))
+        result = evaluate(model, args.env, args.episodes, args.seed, env_kwargs)
+        row.update({key: result[key] for key in FIELDS})
         rows.append(row)
         print(", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
     out = Path(args.out)

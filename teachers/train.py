@@ -41,8 +41,8 @@ from mompo_sb3.runtime import FAST_OPTIONS
 
 
 def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
-    """Deterministic evaluation: returns, the policy's saturation, and for point_mass the fraction
-    ending within the target.
+    """Deterministic evaluation: returns, the policy on the visited states (:func:`policy_statistics`),
+    and for point_mass the fraction ending within the target.
 
     ``saturated``: the fraction of (state, action dimension) pairs of the episodes whose policy
     mean lies outside the action bounds (normalised units), where every sampled action is clipped
@@ -70,7 +70,7 @@ def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int, env_kwargs: di
         "return_mean": float(np.mean(returns)),
         "return_std": float(np.std(returns)),
         "episode_length_mean": float(np.mean(lengths)),
-        "saturated": saturation(model, visited),
+        **policy_statistics(model, visited),
     }
     if final_distances:
         target = env.unwrapped.target_size  # type: ignore[attr-defined]
@@ -133,17 +133,27 @@ def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) ->
     return float(q.mean()), float(returns[:keep].mean())
 
 
-def saturation(model: MOMPO, observations: list) -> float:
-    """Fraction of the policy's mean components outside [-1, 1] (normalised units) on these observations
-    (a list of the env's observations, arrays or dicts of arrays)."""
+def policy_statistics(model: MOMPO, observations: list) -> dict[str, float]:
+    """The policy on these observations (a list of the env's observations, arrays or dicts of arrays).
+
+    ``saturated``: the fraction of mean components outside [-1, 1] (normalised units);
+    ``dims_saturated_90pct``: action dimensions saturated in >= 90% of the states; ``stddev`` and
+    ``mean_abs``: the mean stddev and |mean|.
+    """
     if isinstance(observations[0], dict):
         batch: Any = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
     else:
         batch = np.stack(observations)
     with th.no_grad():
         obs, _ = model.policy.obs_to_tensor(batch)
-        mean, _ = model.policy.distribution(obs)
-    return float((mean.abs() > 1.0).float().mean())
+        mean, stddev = model.policy.distribution(obs)
+    per_dim = (mean.abs() > 1.0).float().mean(dim=0)
+    return {
+        "saturated": float(per_dim.mean()),
+        "dims_saturated_90pct": int((per_dim >= 0.9).sum()),
+        "stddev": float(stddev.mean()),
+        "mean_abs": float(mean.abs().mean()),
+    }
 
 
 class EvalLog(BaseCallback):
@@ -167,7 +177,8 @@ class EvalLog(BaseCallback):
         if not self.path.exists():
             self.path.write_text(",".join(self.FIELDS) + "\n")
         # a resumed run keeps its file's columns (older files have no ``saturated``)
-        header = self.path.read_text().split("\n", 1)[0].split(",")
+        with open(self.path) as f:
+            header = f.readline().strip().split(",")
         self.fields = [f for f in header if f in self.FIELDS] or list(self.FIELDS)
 
     def _on_step(self) -> bool:
