@@ -1,6 +1,7 @@
-"""Train a teacher policy with MOMPO, evaluate it and save it.
+"""Train a teacher policy with MOMPO (or SB3's SAC), evaluate it and save it.
 
     python -m mompo_teachers.train point_mass-line-x --steps 100000 --seed 0
+    python -m mompo_teachers.train point_mass-line-x --algo sac --steps 40000 --out teachers/zoo --name point_mass-line-x-sac
     python -m mompo_teachers.train humanoid-stand --steps 3000000 --seed 0 --fast &   # hours
     nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --steps 1000000 --threads 2 \
         --eval-freq 50000 --slim > runs/stand.log 2>&1 &                               # ~1.5-2 h on 2 cores
@@ -11,6 +12,11 @@ With ``--preset`` the agent is ``MOMPO.preset(NAME, ...)`` and the envs take the
 control steps, agent steps, updates, wall clock, the deterministic return (mean, std over
 ``--eval-episodes``), and the critic check: the task critic's mean Q over the states of one
 stochastic episode against their Monte Carlo discounted return.
+
+``--algo sac`` trains SB3's SAC with its defaults (``learning_starts=1000``) instead: its entropy
+bonus keeps the policy wide on the action dimensions the task does not care about, which is what
+composing teachers needs (RESULTS.md, claim 2); SAC zips are teachers like MOMPO's
+(``mompo_sb3.Teacher.load``: squashed Gaussian with the exact tanh correction).
 
 TASK is a suite id without the ``mompo/`` prefix and ``-v0`` suffix. Writes
 ``runs/TASK-sSEED/`` (progress.csv, evaluations, checkpoints with replay buffer for
@@ -31,16 +37,19 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO
 from mompo_sb3.runtime import FAST_OPTIONS
 
 
-def evaluate(model: MOMPO, env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
+def evaluate(model: BaseAlgorithm, env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
     """Deterministic evaluation: returns, the policy on the visited states (:func:`policy_statistics`),
     and for point_mass the fraction ending within the target.
 
@@ -133,12 +142,24 @@ def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) ->
     return float(q.mean()), float(returns[:keep].mean())
 
 
-def policy_statistics(model: MOMPO, observations: list) -> dict[str, float]:
+def policy_distribution(model: BaseAlgorithm, obs: Any) -> tuple[th.Tensor, th.Tensor]:
+    """(mean, stddev) [B, D] of the policy's Gaussian in normalised units: MOMPO's, or SAC's before the tanh."""
+    if isinstance(model, SAC):
+        mean, log_std, _ = model.policy.actor.get_action_dist_params(obs)
+        return mean, log_std.exp()
+    if isinstance(model, MOMPO):
+        return model.policy.distribution(obs)
+    raise TypeError(f"policy statistics need a MOMPO or SAC model, got {type(model).__name__}")
+
+
+def policy_statistics(model: BaseAlgorithm, observations: list) -> dict[str, Any]:
     """The policy on these observations (a list of the env's observations, arrays or dicts of arrays).
 
-    ``saturated``: the fraction of mean components outside [-1, 1] (normalised units);
+    ``saturated``: the fraction of mean components outside [-1, 1] (normalised units; for SAC the
+    pre-tanh mean, which tanh squashes, so it says how often an action is pushed to a bound);
     ``dims_saturated_90pct``: action dimensions saturated in >= 90% of the states; ``stddev`` and
-    ``mean_abs``: the mean stddev and |mean|.
+    ``mean_abs``: the mean stddev and |mean|; ``stddev_per_dim``: the mean stddev of each action
+    dimension (a teacher that does not care about a dimension should be wide on it).
     """
     if isinstance(observations[0], dict):
         batch: Any = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
@@ -146,13 +167,14 @@ def policy_statistics(model: MOMPO, observations: list) -> dict[str, float]:
         batch = np.stack(observations)
     with th.no_grad():
         obs, _ = model.policy.obs_to_tensor(batch)
-        mean, stddev = model.policy.distribution(obs)
+        mean, stddev = policy_distribution(model, obs)
     per_dim = (mean.abs() > 1.0).float().mean(dim=0)
     return {
         "saturated": float(per_dim.mean()),
         "dims_saturated_90pct": int((per_dim >= 0.9).sum()),
         "stddev": float(stddev.mean()),
         "mean_abs": float(mean.abs().mean()),
+        "stddev_per_dim": [round(float(v), 4) for v in stddev.mean(dim=0)],
     }
 
 
@@ -268,20 +290,40 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--preset", default=None, help="a MOMPO preset (mompo_sb3.presets.PRESETS), e.g. small-budget")
     parser.add_argument("--run-name", default=None, help="run folder name (default TASK-sSEED)")
     parser.add_argument(
+        "--algo",
+        choices=["mompo", "sac"],
+        default="mompo",
+        help="mompo (default), or SB3's SAC with its defaults and learning_starts=1000 (wide where the task is indifferent)",
+    )
+    parser.add_argument("--name", default=None, help="the teacher's file name in OUT, without .zip (default TASK)")
+    parser.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
         help="a MOMPO keyword over the preset's, VALUE as JSON (e.g. --set learning_rate=3e-4 --set n_steps=3); "
-        "with --preset only",
+        "with --preset, or a SAC keyword with --algo sac (e.g. --set target_entropy=0.0)",
     )
     args = parser.parse_args(argv)
     try:
         set_overrides = parse_overrides(args.set)
     except ValueError as err:
         parser.error(str(err))
-    if set_overrides and args.preset is None:
-        parser.error("--set needs --preset")
+    if set_overrides and args.preset is None and args.algo != "sac":
+        parser.error("--set needs --preset (or --algo sac)")
+    if args.algo == "sac":
+        given = [flag for flag, value in (("--preset", args.preset), ("--bf16", args.bf16), ("--fast", args.fast),
+                                          ("--v-max", args.v_max)) if value]  # fmt: skip
+        if args.train_freq != parser.get_default("train_freq"):
+            given.append("--train-freq")
+        if args.net_arch != parser.get_default("net_arch"):
+            given.append("--net-arch")
+        if given:
+            parser.error(f"--algo sac trains SB3's SAC with its defaults; these options are MOMPO's: {', '.join(given)}")
+    if args.name is not None and (not args.name or "/" in args.name or args.name.startswith(".")):
+        parser.error(f"--name must be a plain file name, got {args.name!r}")
+    algo_class: type[OffPolicyAlgorithm] = SAC if args.algo == "sac" else MOMPO
+    name = args.name or args.task
 
     env_id = f"mompo/{args.task}-v0"
     if env_id not in gym.registry:
@@ -296,7 +338,7 @@ def main(argv: list[str] | None = None) -> dict:
         except ValueError as err:
             parser.error(str(err))
     repeat = int(env_kwargs.get("action_repeat", 1))
-    run_dir = args.runs / (args.run_name or f"{args.task}-s{args.seed}")
+    run_dir = args.runs / (args.run_name or (f"{args.task}-s{args.seed}" if args.algo == "mompo" else f"{name}-s{args.seed}"))
     run_dir.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
     command = "python -m mompo_teachers.train " + " ".join(
@@ -310,13 +352,18 @@ def main(argv: list[str] | None = None) -> dict:
     checkpoints = sorted((run_dir / "checkpoints").glob("teacher_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     if (args.resume or args.export_only) and checkpoints:
         latest = checkpoints[-1]
-        model = MOMPO.load(latest, env=env)
+        model: OffPolicyAlgorithm = algo_class.load(latest, env=env)
         buffer = latest.with_name(latest.stem.replace("teacher_", "teacher_replay_buffer_") + ".pkl")
         if buffer.exists() and not args.export_only:
             model.load_replay_buffer(buffer)
         elif not args.export_only:  # the model alone: refill the buffer before training again
             model.learning_starts = model.num_timesteps + 5000
         print(f"resumed from {latest} at {model.num_timesteps} steps")
+    elif args.algo == "sac":
+        try:
+            model = SAC("MlpPolicy", env, seed=args.seed, **{"learning_starts": 1000, **set_overrides})
+        except TypeError as err:
+            parser.error(f"--set: {err}")
     elif args.preset is not None:
         overrides = dict(set_overrides)
         if args.v_max is not None:
@@ -368,7 +415,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.export_only:
         if not checkpoints:
             parser.error(f"--export-only: no checkpoint in {run_dir / 'checkpoints'}")
-        model = MOMPO.load(checkpoints[-1], env=env)
+        model = algo_class.load(checkpoints[-1], env=env)
     else:
         remaining = max(args.steps // repeat - model.num_timesteps, 0)
         model.learn(remaining, callback=callbacks, reset_num_timesteps=not args.resume, progress_bar=False)
@@ -377,14 +424,15 @@ def main(argv: list[str] | None = None) -> dict:
     best_path = run_dir / "best_model.zip"
     candidates = {"final": model}
     if best_path.exists():
-        candidates["best"] = MOMPO.load(best_path, env=env)
+        candidates["best"] = algo_class.load(best_path, env=env)
     results = {name: evaluate(m, env_id, args.eval_episodes, args.seed, env_kwargs) for name, m in candidates.items()}
     chosen = max(results, key=lambda name: results[name]["return_mean"])
-    candidates[chosen].save(args.out / f"{args.task}.zip")
+    candidates[chosen].save(args.out / f"{name}.zip")
     if args.slim:
-        slim_teacher_zip(args.out / f"{args.task}.zip")
+        slim_teacher_zip(args.out / f"{name}.zip")
     record = {
         "task": args.task,
+        "algo": args.algo,
         "env_id": env_id,
         "command": command_file.read_text().strip().splitlines()[-1] if command_file.exists() else command,
         "export_command": command if args.export_only else None,
@@ -399,18 +447,23 @@ def main(argv: list[str] | None = None) -> dict:
         "all_evaluations": results,
         "wall_clock_s": round(elapsed, 1),
         "threads": args.threads,
-        "bf16_target": bool(model.bf16_target),
-        "bf16_critic": bool(getattr(model, "bf16_critic", False)),
-        "compile_update": bool(getattr(model, "compile_update", False)),
         "net_arch": model.policy.net_arch,
-        "critic_encoder": getattr(model.policy, "critic_encoder", None),
-        "normalize_observations": bool(getattr(model.policy, "normalize_observations", False)),
-        "train_freq": int(model.train_freq.frequency),
+        "train_freq": int(getattr(model.train_freq, "frequency", 0)),  # SB3 converts it to a TrainFreq at setup
         "gradient_steps": int(model.gradient_steps),
-        "n_atoms": int(model.n_atoms),
-        "v_max": float(model.v_max),
     }
-    (args.out / f"{args.task}.json").write_text(json.dumps(record, indent=2) + "\n")
+    if isinstance(model, MOMPO):
+        record.update({
+            "bf16_target": bool(model.bf16_target),
+            "bf16_critic": bool(getattr(model, "bf16_critic", False)),
+            "compile_update": bool(getattr(model, "compile_update", False)),
+            "critic_encoder": getattr(model.policy, "critic_encoder", None),
+            "normalize_observations": bool(getattr(model.policy, "normalize_observations", False)),
+            "n_atoms": int(model.n_atoms),
+            "v_max": float(model.v_max),
+        })  # fmt: skip
+    elif isinstance(model, SAC):
+        record["ent_coef"] = float(model.log_ent_coef.detach().exp()) if model.log_ent_coef is not None else model.ent_coef
+    (args.out / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
     print(json.dumps(record, indent=2))
     return record
 

@@ -318,3 +318,32 @@ def test_training_evaluation_reports_saturation_and_keeps_an_old_csv_header(tmp_
     fresh.init_callback(model)
     fresh._on_training_start()
     assert (tmp_path / "new.csv").read_text().startswith(",".join(EvalLog.FIELDS) + "\n")
+
+
+def test_train_script_makes_a_sac_teacher(tmp_path):
+    """``--algo sac``: SB3's SAC trained, exported under ``--name``, slim, loadable as a (squashed) teacher."""
+    from mompo_teachers.train import main
+
+    args = ["point_mass-line-x", "--algo", "sac", "--steps", "1200", "--eval-freq", "600", "--checkpoint-freq", "600",
+            "--eval-episodes", "1", "--out", str(tmp_path / "zoo"), "--runs", str(tmp_path / "runs"),
+            "--name", "line-x-sac", "--slim"]  # fmt: skip
+    record = main(args)
+    assert record["algo"] == "sac" and record["steps"] == 1200 and record["updates"] > 0
+    assert len(record["evaluation"]["stddev_per_dim"]) == 2
+    assert json.loads((tmp_path / "zoo" / "line-x-sac.json").read_text())["algo"] == "sac"
+    assert (tmp_path / "runs" / "line-x-sac-s0" / "checkpoints").is_dir()
+    teacher = Teacher.load(tmp_path / "zoo" / "line-x-sac.zip")
+    assert teacher.kind == "sac"
+    obs = th.zeros(3, 4)
+    mean, std = teacher.distribution(obs)
+    assert mean.shape == (3, 2) and bool((std > 0).all())
+
+
+@pytest.mark.parametrize("extra", [["--preset", "small-budget"], ["--fast"], ["--train-freq", "1"], ["--v-max", "50"]])
+def test_train_script_refuses_mompo_options_with_sac(tmp_path, extra, capsys):
+    from mompo_teachers.train import main
+
+    with pytest.raises(SystemExit):
+        main(["point_mass-line-x", "--algo", "sac", "--runs", str(tmp_path), "--out", str(tmp_path), *extra])
+    assert "these options are MOMPO's" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # refused before anything is written
