@@ -245,17 +245,22 @@ class DistributionalCritic(nn.Module):
     """Categorical critic with one head per reward objective, all in one network pass.
 
     Input concat(features, clip(action, -1, 1)); output logits [..., R, A] (R reward heads, A atoms).
+    ``initial_atom``: as :class:`EncodedCritic`'s (None: the paper's uniform start).
     """
 
     optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
 
-    def __init__(self, features_dim: int, action_dim: int, net_arch, n_heads: int, n_atoms: int) -> None:
+    def __init__(self, features_dim: int, action_dim: int, net_arch, n_heads: int, n_atoms: int,
+                 initial_atom: int | None = None) -> None:  # fmt: skip
         super().__init__()
         self.n_heads, self.n_atoms, self.features_dim = n_heads, n_atoms, features_dim
         self.torso = layer_norm_mlp(features_dim + action_dim, net_arch)
         self.logits = nn.Linear(net_arch[-1], n_heads * n_atoms)
         nn.init.uniform_(self.logits.weight, -1e-3, 1e-3)
         nn.init.zeros_(self.logits.bias)
+        if initial_atom is not None:
+            with th.no_grad():
+                self.logits.bias.view(n_heads, n_atoms)[:, initial_atom] = math.log(999.0 * (n_atoms - 1))
 
     def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
         hidden = self.torso(th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1))
@@ -405,7 +410,8 @@ class MOMPOPolicy(BasePolicy):
         saved in the model; Box observations only). ``obs_clip`` bounds the normalised values.
     :param atom_spacing: ``"linear"`` (default, the paper's) or ``"symlog"``: atoms dense near 0 and
         a constant ratio apart far from it (:func:`mompo_sb3.losses.make_atoms`, ``atom_scale`` the
-        value below which they are about linear), to resolve small returns.
+        value below which they are about linear), to resolve small returns. With symlog atoms either
+        critic starts with 99.9% of its mass on the atom nearest 0 (Q ~ 0), not uniform.
     :param critic_encoder: ``None`` (default): the paper's critic, an MLP over (state, action).
         A dict ``{"width": 256, "blocks": 2, "expansion": 4}``: an :class:`EncodedCritic`, whose
         state encoder (residual LayerNorm blocks) runs once per state and whose head
@@ -528,8 +534,10 @@ class MOMPOPolicy(BasePolicy):
             else None
         )
         if self.critic_encoder is None:
+            # symlog atoms (not the paper's) start, as the encoded critic always does, with the mass near 0
+            initial = int(self.atoms.abs().argmin()) if self.atom_spacing == "symlog" else None
             self.critic = DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads,
-                                               self.n_atoms)  # fmt: skip
+                                               self.n_atoms, initial_atom=initial)  # fmt: skip
         else:
             self.critic = EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms,
                                         initial_atom=int(self.atoms.abs().argmin()),

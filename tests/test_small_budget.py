@@ -154,6 +154,22 @@ def test_bf16_target_of_the_encoded_critic_is_close_to_fp32():
     assert float((q32 - q16).abs().max().detach()) < 0.1  # bf16 keeps ~3 significant digits
 
 
+@pytest.mark.parametrize("encoder", [None, {"width": 16, "blocks": 1, "expansion": 2}])
+def test_symlog_critics_start_near_zero_and_linear_paper_critic_stays_uniform(encoder):
+    """With symlog atoms both critics start with Q ~ 0 (mass on the atom nearest 0); the paper's linear
+    support keeps its uniform start (Q = the middle of the support)."""
+    env = gym.make("mompo/point_mass-origin-v0")
+    obs, actions = th.randn(6, 4), th.rand(6, 2) * 2 - 1
+    for spacing, expected in (("symlog", (0.0, 0.05)), ("linear", (49.9, 50.1))):
+        if encoder is not None and spacing == "linear":
+            continue  # the encoded critic always starts near 0
+        model = MOMPO("MlpPolicy", env, v_min=0.0, v_max=100.0, learning_starts=10,
+                      policy_kwargs=dict(atom_spacing=spacing, critic_encoder=encoder, net_arch=dict(pi=[16], qf=[16])))  # fmt: skip
+        with th.no_grad():
+            q = th.softmax(model.critic(obs, actions), -1) @ model.policy.atoms
+        assert expected[0] <= float(q.min()) and float(q.max()) <= expected[1], (spacing, encoder, q)
+
+
 def test_bad_critic_encoder_is_named():
     with pytest.raises(ValueError, match="critic_encoder"):
         small_model(policy_kwargs=dict(critic_encoder={"width": 8, "depth": 2}))
