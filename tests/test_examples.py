@@ -105,7 +105,8 @@ def test_unknown_teacher_name_lists_the_available_ones():
     shipped = {p.stem for p in (Path(mompo_teachers.__file__).parent / "zoo").glob("*.zip")}
     assert set(mompo_teachers.available()) == shipped and len(shipped) >= 4
     for name in mompo_teachers.available():
-        assert mompo_teachers.load(name).kind == "mompo"
+        # the shipped humanoid-stand teacher is SB3's SAC (teachers/README.md); the others MOMPO's
+        assert mompo_teachers.load(name).kind == mompo_teachers.info(name).get("algo", "mompo")
 
 
 @pytest.mark.parametrize("name", ["humanoid-stand", "humanoid-walk-upright-terminating"])
