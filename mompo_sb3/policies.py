@@ -128,6 +128,17 @@ class ResidualBlock(nn.Module):
         return x + self.down(F.relu(self.up(self.norm(x))))
 
 
+def init_logits(logits: nn.Linear, n_heads: int, n_atoms: int, initial_atom: int | None) -> None:
+    """Near-zero weights; biases zero (a uniform start) or, with ``initial_atom``, 99.9% of each head's
+    mass on that atom. On a support [0, v_max] a uniform start means Q = v_max / 2 everywhere, which
+    n-step bootstrapping washes out only by gamma^n per target period (~16k updates at n = 5)."""
+    nn.init.uniform_(logits.weight, -1e-3, 1e-3)
+    nn.init.zeros_(logits.bias)
+    if initial_atom is not None:
+        with th.no_grad():
+            logits.bias.view(n_heads, n_atoms)[:, initial_atom] = math.log(999.0 * (n_atoms - 1))
+
+
 class EncodedCritic(nn.Module):
     """A categorical critic that encodes the state once and conditions a small head on each action.
 
@@ -164,14 +175,7 @@ class EncodedCritic(nn.Module):
             layers += [nn.Linear(prev, size), nn.ELU()]
         self.head_torso = nn.Sequential(*layers)
         self.logits = nn.Linear(head_arch[-1], n_heads * n_atoms)
-        nn.init.uniform_(self.logits.weight, -1e-3, 1e-3)
-        nn.init.zeros_(self.logits.bias)
-        if initial_atom is not None:
-            # Start with 99.9% of the mass on one atom (the one nearest 0) instead of uniform: on a
-            # support [0, v_max] a uniform start means Q = v_max / 2 everywhere, which n-step
-            # bootstrapping washes out only by gamma^n per target period (~16k updates at n = 5).
-            with th.no_grad():
-                self.logits.bias.view(n_heads, n_atoms)[:, initial_atom] = math.log(999.0 * (n_atoms - 1))
+        init_logits(self.logits, n_heads, n_atoms, initial_atom)
 
     def encode(self, features: th.Tensor) -> th.Tensor:  # [..., F] -> [..., W]
         return self.encoder_norm(self.blocks(self.embed(features)))
@@ -256,11 +260,7 @@ class DistributionalCritic(nn.Module):
         self.n_heads, self.n_atoms, self.features_dim = n_heads, n_atoms, features_dim
         self.torso = layer_norm_mlp(features_dim + action_dim, net_arch)
         self.logits = nn.Linear(net_arch[-1], n_heads * n_atoms)
-        nn.init.uniform_(self.logits.weight, -1e-3, 1e-3)
-        nn.init.zeros_(self.logits.bias)
-        if initial_atom is not None:
-            with th.no_grad():
-                self.logits.bias.view(n_heads, n_atoms)[:, initial_atom] = math.log(999.0 * (n_atoms - 1))
+        init_logits(self.logits, n_heads, n_atoms, initial_atom)
 
     def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
         hidden = self.torso(th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1))

@@ -13,10 +13,10 @@ control steps, agent steps, updates, wall clock, the deterministic return (mean,
 ``--eval-episodes``), and the critic check: the task critic's mean Q over the states of one
 stochastic episode against their Monte Carlo discounted return.
 
-``--algo sac`` trains SB3's SAC with its defaults (``learning_starts=1000``) instead: its entropy
-bonus keeps the policy wide on the action dimensions the task does not care about, which is what
-composing teachers needs (RESULTS.md, claim 2); SAC zips are teachers like MOMPO's
-(``mompo_sb3.Teacher.load``: squashed Gaussian with the exact tanh correction).
+``--algo sac`` trains SB3's SAC with its defaults (``learning_starts=1000``) instead; ``--set``
+then passes SAC keywords. SAC zips are teachers like MOMPO's (``mompo_sb3.Teacher.load``: squashed
+Gaussian with the exact tanh correction). Its entropy bonus does *not* make a point_mass line
+teacher indifferent to the force its task does not reward (RESULTS.md, claim 2).
 
 TASK is a suite id without the ``mompo/`` prefix and ``-v0`` suffix. Writes
 ``runs/TASK-sSEED/`` (progress.csv, evaluations, checkpoints with replay buffer for
@@ -288,12 +288,12 @@ def main(argv: list[str] | None = None) -> dict:
     )
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the run folder")
     parser.add_argument("--preset", default=None, help="a MOMPO preset (mompo_sb3.presets.PRESETS), e.g. small-budget")
-    parser.add_argument("--run-name", default=None, help="run folder name (default TASK-sSEED)")
+    parser.add_argument("--run-name", default=None, help="run folder name (default NAME-sSEED, NAME = --name or TASK)")
     parser.add_argument(
         "--algo",
         choices=["mompo", "sac"],
         default="mompo",
-        help="mompo (default), or SB3's SAC with its defaults and learning_starts=1000 (wide where the task is indifferent)",
+        help="mompo (default), or SB3's SAC with its defaults and learning_starts=1000",
     )
     parser.add_argument("--name", default=None, help="the teacher's file name in OUT, without .zip (default TASK)")
     parser.add_argument(
@@ -312,12 +312,8 @@ def main(argv: list[str] | None = None) -> dict:
     if set_overrides and args.preset is None and args.algo != "sac":
         parser.error("--set needs --preset (or --algo sac)")
     if args.algo == "sac":
-        given = [flag for flag, value in (("--preset", args.preset), ("--bf16", args.bf16), ("--fast", args.fast),
-                                          ("--v-max", args.v_max)) if value]  # fmt: skip
-        if args.train_freq != parser.get_default("train_freq"):
-            given.append("--train-freq")
-        if args.net_arch != parser.get_default("net_arch"):
-            given.append("--net-arch")
+        mompo_only = ("preset", "bf16", "fast", "v_max", "train_freq", "net_arch")
+        given = ["--" + dest.replace("_", "-") for dest in mompo_only if getattr(args, dest) != parser.get_default(dest)]
         if given:
             parser.error(f"--algo sac trains SB3's SAC with its defaults; these options are MOMPO's: {', '.join(given)}")
     if args.name is not None and (not args.name or "/" in args.name or args.name.startswith(".")):
@@ -338,7 +334,7 @@ def main(argv: list[str] | None = None) -> dict:
         except ValueError as err:
             parser.error(str(err))
     repeat = int(env_kwargs.get("action_repeat", 1))
-    run_dir = args.runs / (args.run_name or (f"{args.task}-s{args.seed}" if args.algo == "mompo" else f"{name}-s{args.seed}"))
+    run_dir = args.runs / (args.run_name or f"{name}-s{args.seed}")
     run_dir.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
     command = "python -m mompo_teachers.train " + " ".join(
@@ -425,8 +421,8 @@ def main(argv: list[str] | None = None) -> dict:
     candidates = {"final": model}
     if best_path.exists():
         candidates["best"] = algo_class.load(best_path, env=env)
-    results = {name: evaluate(m, env_id, args.eval_episodes, args.seed, env_kwargs) for name, m in candidates.items()}
-    chosen = max(results, key=lambda name: results[name]["return_mean"])
+    results = {label: evaluate(m, env_id, args.eval_episodes, args.seed, env_kwargs) for label, m in candidates.items()}
+    chosen = max(results, key=lambda label: results[label]["return_mean"])
     candidates[chosen].save(args.out / f"{name}.zip")
     if args.slim:
         slim_teacher_zip(args.out / f"{name}.zip")
