@@ -100,6 +100,11 @@ class MOMPO(OffPolicyAlgorithm):
     :param teacher_epsilon_max: the upper end of learned teacher bounds (< log N).
     :param n_action_samples: N, actions sampled per state in the E-step.
     :param epsilon_mean, epsilon_stddev: M-step trust-region bounds per action dimension.
+    :param reparam_weight: beta >= 0. With beta > 0 the M-step also takes beta times the pathwise
+        (reparameterised, SAC-style) estimate of the task objective's own M-step gradient,
+        ``-E_eps[Q_task(s', mu + sigma eps)] / eta_task`` through the online critic's action
+        gradient (:func:`mompo_sb3.update.reparam_task_loss`); the KL trust regions still bound
+        the step. 0 (default): the paper's MO-MPO. Needs the task objective (``epsilon`` set).
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
@@ -173,6 +178,7 @@ class MOMPO(OffPolicyAlgorithm):
         n_action_samples: int = 20,
         epsilon_mean: float = 5e-3,
         epsilon_stddev: float = 5e-6,
+        reparam_weight: float = 0.0,
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
         v_min: float = -150.0,
@@ -222,6 +228,7 @@ class MOMPO(OffPolicyAlgorithm):
         )
         self.n_action_samples = int(n_action_samples)
         self.epsilon_mean, self.epsilon_stddev = float(epsilon_mean), float(epsilon_stddev)
+        self.reparam_weight = float(reparam_weight)
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
@@ -278,6 +285,11 @@ class MOMPO(OffPolicyAlgorithm):
         for name, value in (("epsilon_mean", self.epsilon_mean), ("epsilon_stddev", self.epsilon_stddev)):
             if not (value > 0 and math.isfinite(value)):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not (self.reparam_weight >= 0 and math.isfinite(self.reparam_weight)):
+            raise ValueError(f"reparam_weight must be a finite number >= 0, got {self.reparam_weight!r}")
+        if self.reparam_weight > 0 and not (self.objectives and self.objectives[0].name == "task"):
+            raise ValueError(f"reparam_weight={self.reparam_weight!r} needs the task objective (epsilon set), "
+                             f"got objectives {[o.name for o in self.objectives]}")  # fmt: skip
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
@@ -423,6 +435,7 @@ class MOMPO(OffPolicyAlgorithm):
             epsilon_stddev=self.epsilon_stddev,
             bf16_critic=self.bf16_critic,
             device_type=device.type,
+            reparam_weight=getattr(self, "reparam_weight", 0.0),  # zips saved before the option lack it
         )
 
     def _update_functions(self) -> UpdateFunctions:

@@ -14,7 +14,8 @@ An update is three steps:
    what ``compile_update`` compiles.
 2. :func:`update_losses`: the critic's cross-entropy, the E-step (:func:`estep`, one temperature
    dual per objective with a fixed bound, a per-state bisection for learned bounds), the
-   M-step's weighted likelihood under decoupled KL trust regions. Returns the named losses
+   M-step's weighted likelihood under decoupled KL trust regions (with ``reparam_weight`` > 0,
+   plus :func:`reparam_task_loss`, a pathwise estimate of the task's M-step gradient). Returns the named losses
    (:class:`Losses`, summed for one backward pass) and the named statistics (a dict), so a
    statistic's name and value cannot drift apart.
 3. The optimizer steps, in ``MOMPO._gradient_step`` (after the non-finite check).
@@ -56,6 +57,7 @@ class UpdateConfig:
     epsilon_stddev: float
     bf16_critic: bool
     device_type: str
+    reparam_weight: float = 0.0  # beta of the pathwise task term (0: the paper's MO-MPO)
 
     @property
     def has_learned_bounds(self) -> bool:
@@ -92,8 +94,9 @@ class Losses(NamedTuple):
     alpha_loss: th.Tensor
     temperature_loss: th.Tensor
     epsilon_loss: th.Tensor
+    reparam_loss: th.Tensor
 
-    def stacked(self) -> th.Tensor:  # [6]
+    def stacked(self) -> th.Tensor:  # [7]
         return th.stack(list(self))
 
 
@@ -178,6 +181,28 @@ def estep(
                  bounds[learned_index])  # fmt: skip
 
 
+def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperature: th.Tensor,
+                      config: UpdateConfig) -> th.Tensor:  # fmt: skip
+    """``-beta * mean_B Q_task(s', mu + sigma * eps) / eta_task``: the pathwise estimate of the task's M-step gradient.
+
+    The M-step's weighted likelihood of ``q_task ∝ pi_old exp(Q / eta)`` has, for small steps, the
+    gradient of ``E_pi[Q] / eta`` estimated from the N samples by their likelihood ratios (a
+    score-function estimate, noisy in many action dimensions). This term estimates the same
+    gradient through the critic's action gradient (one reparameterised sample per state, as SAC
+    does), at the same scale ``1 / eta`` (the task temperature, a constant here), so it adds a
+    step of the size MO-MPO's own takes and inherits its scale invariance. The gradient reaches
+    the policy only: the online critic is evaluated with detached weights and features.
+    """
+    with th.no_grad():
+        features = policy.extract_features(next_observations, policy.critic_features_extractor)  # [B, F]
+    actions = mean + stddev * th.randn_like(mean)  # [B, D]
+    weights = {name: value.detach() for name, value in policy.critic.named_parameters()}
+    with th.autocast(config.device_type, dtype=th.bfloat16, enabled=config.bf16_critic):
+        logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
+    q_task = th.softmax(logits[:, 0].float(), dim=-1) @ policy.atoms  # [B]
+    return -config.reparam_weight * (q_task / temperature.detach()).mean()
+
+
 def update_losses(policy, observations, actions: th.Tensor, next_observations, target: TargetPass,
                   config: UpdateConfig) -> tuple[Losses, dict[str, th.Tensor]]:  # fmt: skip
     """The update's losses and its statistics (no gradient) on one batch, given its :class:`TargetPass`.
@@ -204,7 +229,12 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
         target.sampled, e.weights, mean, stddev, target.mean_old, target.stddev_old, alpha_mean, alpha_stddev,
         config.epsilon_mean, config.epsilon_stddev,
     )  # fmt: skip
-    losses = Losses(critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, e.temperature_loss, e.epsilon_loss)
+    if config.reparam_weight > 0:
+        reparam_loss = reparam_task_loss(policy, next_observations, mean, stddev, e.temperatures[0], config)
+    else:
+        reparam_loss = th.zeros((), device=critic_loss.device)
+    losses = Losses(critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, e.temperature_loss,
+                    e.epsilon_loss, reparam_loss)  # fmt: skip
     stats = {
         "kl_mean": mstep.kl_mean.detach().mean(),
         "kl_stddev": mstep.kl_stddev.detach().mean(),
@@ -238,6 +268,7 @@ __all__ = [
     "TargetPass",
     "UpdateConfig",
     "estep",
+    "reparam_task_loss",
     "stat_names",
     "target_distributions",
     "target_pass",
