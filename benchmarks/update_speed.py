@@ -18,7 +18,7 @@ the median of the paired ratios (with their range), the times the medians of the
 ``small-budget-fp32`` the same networks without the bf16/compiled options; ``small-budget-n10``
 (10 action samples), ``small-budget-expansion2`` (residual blocks 256 -> 512 -> 256) and
 ``small-budget-lean`` (both) and ``small-budget-b128`` (batch 128) are cheaper variants whose learning
-is not measured.
+is not measured; ``small-budget-reparam`` adds the pathwise task term (``reparam_weight=1``).
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch).
 """
 
@@ -134,6 +134,8 @@ def main() -> None:
         "small-budget-expansion2": dict(policy_kwargs=lean_encoder),
         "small-budget-lean": dict(n_action_samples=10, policy_kwargs=lean_encoder),
         "small-budget-b128": dict(batch_size=128),
+        # run 8's lever: the pathwise task term (one more online-critic pass per update)
+        "small-budget-reparam": dict(reparam_weight=1.0),
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)

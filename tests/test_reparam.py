@@ -104,3 +104,27 @@ def test_reparam_weight_survives_save_and_load(tmp_path):
     model = small_model(seed=0, reparam_weight=0.7)
     model.save(tmp_path / "m.zip")
     assert MOMPO.load(tmp_path / "m.zip").reparam_weight == 0.7
+
+
+def test_compiled_update_with_the_pathwise_term_stays_compiled_and_matches_eager_elsewhere():
+    import warnings
+
+    model = small_model(seed=0, reparam_weight=1.0, compile_update=True, bf16_target=True, bf16_critic=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
+        model.learn(80)
+    functions = model._update_functions()
+    assert functions.losses.active
+    data = model.replay_buffer.sample(32)
+    target = model._target_pass(data)
+    args = (data.observations, data.actions, data.next_observations, target)
+    fast, _ = functions.losses.compiled(*args)
+    slow, _ = functions.eager_losses(*args)
+    # The term draws its own noise (compiled and eager draw differently): the other losses agree,
+    # and the term has the same sign and order of magnitude.
+    for name in ("critic_loss", "policy_loss", "kl_penalty", "temperature_loss"):
+        assert th.allclose(getattr(fast, name), getattr(slow, name), rtol=2e-2, atol=1e-6), name
+    assert th.isfinite(fast.reparam_loss) and fast.reparam_loss * slow.reparam_loss > 0
+    with th._dynamo.config.patch(error_on_recompile=True):
+        model.learn(30, reset_num_timesteps=False)
+    assert functions.losses.active
