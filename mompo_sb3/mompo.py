@@ -105,6 +105,11 @@ class MOMPO(OffPolicyAlgorithm):
         ``-E_eps[Q_task(s', mu + sigma eps)] / eta_task`` through the online critic's action
         gradient (:func:`mompo_sb3.update.reparam_task_loss`); the KL trust regions still bound
         the step. 0 (default): the paper's MO-MPO. Needs the task objective (``epsilon`` set).
+    :param reparam_value_objectives: with ``reparam_weight`` > 0, the value objectives whose Q is a
+        differentiable function of the action (``ValueObjective.pathwise``: the action penalty; not
+        teachers) take the same pathwise step, ``Q_k / eta_k`` on the same sample, so that the
+        pathwise task step cannot push the policy's mean past the action bounds unopposed.
+        Default False (the task alone).
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
@@ -179,6 +184,7 @@ class MOMPO(OffPolicyAlgorithm):
         epsilon_mean: float = 5e-3,
         epsilon_stddev: float = 5e-6,
         reparam_weight: float = 0.0,
+        reparam_value_objectives: bool = False,
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
         v_min: float = -150.0,
@@ -229,6 +235,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.n_action_samples = int(n_action_samples)
         self.epsilon_mean, self.epsilon_stddev = float(epsilon_mean), float(epsilon_stddev)
         self.reparam_weight = float(reparam_weight)
+        self.reparam_value_objectives = bool(reparam_value_objectives)
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
@@ -290,6 +297,9 @@ class MOMPO(OffPolicyAlgorithm):
         if self.reparam_weight > 0 and not (self.objectives and self.objectives[0].name == "task"):
             raise ValueError(f"reparam_weight={self.reparam_weight!r} needs the task objective (epsilon set), "
                              f"got objectives {[o.name for o in self.objectives]}")  # fmt: skip
+        if self.reparam_value_objectives and self.reparam_weight == 0:
+            raise ValueError("reparam_value_objectives=True has no effect without reparam_weight > 0 "
+                             f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
@@ -436,7 +446,14 @@ class MOMPO(OffPolicyAlgorithm):
             bf16_critic=self.bf16_critic,
             device_type=device.type,
             reparam_weight=getattr(self, "reparam_weight", 0.0),  # zips saved before the option lack it
+            reparam_objectives=self._reparam_objectives(),
         )
+
+    def _reparam_objectives(self) -> tuple[tuple[int, ValueObjective], ...]:
+        """(index, objective) of the value objectives taking the pathwise step (``reparam_value_objectives``)."""
+        if not getattr(self, "reparam_value_objectives", False):  # zips saved before the option lack it
+            return ()
+        return tuple((k, o) for k, o in enumerate(self.objectives) if isinstance(o, ValueObjective) and o.pathwise)
 
     def _update_functions(self) -> UpdateFunctions:
         """The update's functions, built once at the first update (so after any load or change of the

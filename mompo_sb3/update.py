@@ -58,6 +58,8 @@ class UpdateConfig:
     bf16_critic: bool
     device_type: str
     reparam_weight: float = 0.0  # beta of the pathwise task term (0: the paper's MO-MPO)
+    #: (objective index k, value objective) pairs whose pathwise step joins the task's (Q_k / eta_k)
+    reparam_objectives: tuple = ()
 
     @property
     def has_learned_bounds(self) -> bool:
@@ -181,7 +183,7 @@ def estep(
                  bounds[learned_index])  # fmt: skip
 
 
-def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperature: th.Tensor,
+def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperatures: th.Tensor,
                       config: UpdateConfig) -> th.Tensor:  # fmt: skip
     """``-beta * mean_B Q_task(s', mu + sigma * eps) / eta_task``: the pathwise estimate of the task's M-step gradient.
 
@@ -192,6 +194,11 @@ def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Ten
     does), at the same scale ``1 / eta`` (the task temperature, a constant here), so it adds a
     step of the size MO-MPO's own takes and inherits its scale invariance. The gradient reaches
     the policy only: the online critic is evaluated with detached weights and features.
+
+    ``config.reparam_objectives`` (value objectives whose Q is a differentiable function of the
+    action, e.g. the action penalty) add ``Q_k(s', a) / eta_k`` on the same sample, so each
+    objective keeps the relative weight its temperature gives it in the E-step. ``temperatures``
+    is the E-step's ``[K]`` (detached here).
     """
     with th.no_grad():
         features = policy.extract_features(next_observations, policy.critic_features_extractor)  # [B, F]
@@ -199,8 +206,11 @@ def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Ten
     weights = {name: value.detach() for name, value in policy.critic.named_parameters()}
     with th.autocast(config.device_type, dtype=th.bfloat16, enabled=config.bf16_critic):
         logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
-    q_task = th.softmax(logits[:, 0].float(), dim=-1) @ policy.atoms  # [B]
-    return -config.reparam_weight * (q_task / temperature.detach()).mean()
+    temperatures = temperatures.detach().reshape(-1)  # [K] (a scalar: the task's alone)
+    value = th.softmax(logits[:, 0].float(), dim=-1) @ policy.atoms / temperatures[0]  # [B]
+    for index, objective in config.reparam_objectives:
+        value = value + objective.q_values(next_observations, actions.unsqueeze(0)).squeeze(0) / temperatures[index]
+    return -config.reparam_weight * value.mean()
 
 
 def update_losses(policy, observations, actions: th.Tensor, next_observations, target: TargetPass,
@@ -230,7 +240,7 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
         config.epsilon_mean, config.epsilon_stddev,
     )  # fmt: skip
     if config.reparam_weight > 0:
-        reparam_loss = reparam_task_loss(policy, next_observations, mean, stddev, e.temperatures[0], config)
+        reparam_loss = reparam_task_loss(policy, next_observations, mean, stddev, e.temperatures, config)
     else:
         reparam_loss = th.zeros((), device=critic_loss.device)
     losses = Losses(critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, e.temperature_loss,

@@ -128,3 +128,39 @@ def test_compiled_update_with_the_pathwise_term_stays_compiled_and_matches_eager
     with th._dynamo.config.patch(error_on_recompile=True):
         model.learn(30, reset_num_timesteps=False)
     assert functions.losses.active
+
+
+def test_reparam_value_objectives_add_the_action_penalty_pathwise_step():
+    """Past the bounds the critic (which clips its action input) has no action gradient: only the
+    action penalty's pathwise step, ``grad -(-||a - clip(a)||) / eta_penalty``, pulls the mean back."""
+    model, config, obs = _model_with_data(reparam_value_objectives=True)
+    names = [model.objectives[k].name for k, _ in config.reparam_objectives]
+    assert names == ["action_penalty"]
+    policy = model.policy
+    dim = model.action_space.shape[0]
+    mean0 = th.full((len(obs), dim), 1.5)
+    temperatures = th.tensor([0.3, 0.05])
+    mean = mean0.clone().requires_grad_(True)
+    (grad,) = th.autograd.grad(reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), temperatures, config), mean)
+    excess = mean0 - 1.0
+    expected = excess / excess.norm(dim=-1, keepdim=True) / temperatures[1] / len(obs)
+    th.testing.assert_close(grad, expected, rtol=1e-3, atol=1e-6)
+    # Without the option the task term alone sees nothing past the bounds.
+    _, config_task_only, _ = _model_with_data()
+    assert config_task_only.reparam_objectives == ()
+    mean = mean0.clone().requires_grad_(True)
+    (grad,) = th.autograd.grad(
+        reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), temperatures, config_task_only), mean
+    )
+    assert grad.abs().max() == 0
+
+
+def test_reparam_value_objectives_needs_reparam_weight_and_survives_save_and_load(tmp_path):
+    with pytest.raises(ValueError, match="reparam_value_objectives=True has no effect without reparam_weight"):
+        MOMPO("MlpPolicy", "Pendulum-v1", reparam_value_objectives=True)
+    model = small_model(seed=0, reparam_weight=0.7, reparam_value_objectives=True)
+    model.learn(60)
+    model.save(tmp_path / "m.zip")
+    loaded = MOMPO.load(tmp_path / "m.zip")
+    assert loaded.reparam_value_objectives is True
+    assert [loaded.objectives[k].name for k, _ in loaded._update_config().reparam_objectives] == ["action_penalty"]
