@@ -295,6 +295,14 @@ def main(argv: list[str] | None = None) -> dict:
         default="mompo",
         help="mompo (default), or SB3's SAC with its defaults and learning_starts=1000",
     )
+    parser.add_argument(
+        "--action-repeat",
+        type=int,
+        default=None,
+        metavar="K",
+        help="hold each action for K control steps (the suite's action_repeat); default: the preset's, else 1. "
+        "--steps, --eval-freq and --checkpoint-freq then count control steps",
+    )
     parser.add_argument("--name", default=None, help="the teacher's file name in OUT, without .zip (default TASK)")
     parser.add_argument(
         "--set",
@@ -333,6 +341,10 @@ def main(argv: list[str] | None = None) -> dict:
             env_kwargs = dict(get_preset(args.preset).env_kwargs)
         except ValueError as err:
             parser.error(str(err))
+    if args.action_repeat is not None:
+        if args.action_repeat < 1:
+            parser.error(f"--action-repeat must be an integer >= 1, got {args.action_repeat}")
+        env_kwargs["action_repeat"] = args.action_repeat
     repeat = int(env_kwargs.get("action_repeat", 1))
     run_dir = args.runs / (args.run_name or f"{name}-s{args.seed}")
     run_dir.mkdir(parents=True, exist_ok=True)

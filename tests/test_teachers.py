@@ -347,3 +347,27 @@ def test_train_script_refuses_mompo_options_with_sac(tmp_path, extra, capsys):
         main(["point_mass-line-x", "--algo", "sac", "--runs", str(tmp_path), "--out", str(tmp_path), *extra])
     assert "these options are MOMPO's" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())  # refused before anything is written
+
+
+def test_train_script_action_repeat_for_sac_counts_control_steps(tmp_path):
+    """``--action-repeat 2`` (any algorithm): the env holds each action 2 control steps; ``--steps``
+    counts control steps, and the record says which env options the teacher was trained with."""
+    from mompo_teachers.train import main
+
+    args = ["point_mass-line-x", "--algo", "sac", "--action-repeat", "2", "--steps", "2400", "--eval-freq", "1200",
+            "--checkpoint-freq", "1200", "--eval-episodes", "1", "--out", str(tmp_path / "zoo"),
+            "--runs", str(tmp_path / "runs"), "--name", "line-x-sac-ar2"]  # fmt: skip
+    record = main(args)
+    assert record["steps"] == 2400 and record["agent_steps"] == 1200
+    assert record["env_kwargs"] == {"action_repeat": 2}
+    assert 0 < record["updates"] <= 1200 - 1000 + 1  # SAC's learning_starts=1000 agent steps
+
+
+@pytest.mark.parametrize("value", ["0", "-1"])
+def test_train_script_refuses_a_bad_action_repeat(tmp_path, value, capsys):
+    from mompo_teachers.train import main
+
+    with pytest.raises(SystemExit):
+        main(["point_mass-line-x", "--action-repeat", value, "--runs", str(tmp_path), "--out", str(tmp_path)])
+    assert f"--action-repeat must be an integer >= 1, got {value}" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
