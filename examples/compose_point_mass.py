@@ -58,6 +58,8 @@ def teacher_policy(teacher):
     def act(obs):
         with th.no_grad():
             mean, _ = teacher.distribution(th.as_tensor(obs[None], dtype=th.float32))
+            if teacher.squashed:
+                mean = th.tanh(mean)
         return np.clip(mean[0].numpy(), -1.0, 1.0)
 
     return act

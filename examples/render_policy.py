@@ -54,7 +54,7 @@ def render(teacher: Teacher, env_id: str, args: Args) -> tuple[list[np.ndarray],
     for _ in range(int(round(args.seconds * fps))):
         with th.no_grad():
             mean, _ = teacher.distribution(th.as_tensor(obs[None], dtype=th.float32))
-            if teacher.kind == "sac":
+            if teacher.squashed:
                 mean = th.tanh(mean)
             action = mean[0].numpy()
         if teacher.kind != "gaussian":  # policy units [-1, 1] -> env units

@@ -416,6 +416,12 @@ class MOMPOPolicy(BasePolicy):
         A dict ``{"width": 256, "blocks": 2, "expansion": 4}``: an :class:`EncodedCritic`, whose
         state encoder (residual LayerNorm blocks) runs once per state and whose head
         (``net_arch["qf"]``) runs once per action.
+    :param squash_actions: ``False`` (default, the paper's): actions are the Gaussian's samples,
+        clipped to the bounds by the env and the critic. ``True``: actions are ``tanh`` of them (as
+        SAC's), so a mean past a bound still gives distinct actions. The Gaussian, its trust regions
+        and the M-step's likelihood live before the tanh (a KL is the same on either side of it);
+        the critic and the value objectives see the squashed actions; a teacher loaded from such a
+        model applies the tanh correction as for SAC.
     """
 
     actor_features_extractor: BaseFeaturesExtractor
@@ -456,6 +462,7 @@ class MOMPOPolicy(BasePolicy):
         atom_spacing: str = "linear",
         atom_scale: float = 0.01,
         critic_encoder: dict[str, int] | None = None,
+        squash_actions: bool = False,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
@@ -510,6 +517,9 @@ class MOMPOPolicy(BasePolicy):
                 f"critic_encoder must be None or a dict with keys {sorted(allowed_encoder)}, got {critic_encoder!r}"
             )
         self.critic_encoder = dict(critic_encoder) if critic_encoder is not None else None
+        if not isinstance(squash_actions, (bool, np.bool_)):
+            raise ValueError(f"squash_actions must be True or False, got {squash_actions!r}")
+        self.squash_actions = bool(squash_actions)
         self.atom_spacing, self.atom_scale = str(atom_spacing), float(atom_scale)
         self.register_buffer(
             "atoms", make_atoms(self.v_min, self.v_max, self.n_atoms, self.atom_spacing, self.atom_scale), persistent=False
@@ -588,6 +598,7 @@ class MOMPOPolicy(BasePolicy):
             atom_spacing=self.atom_spacing,
             atom_scale=self.atom_scale,
             critic_encoder=self.critic_encoder,
+            squash_actions=self.squash_actions,
             features_extractor_class=self.features_extractor_class,
             features_extractor_kwargs=self.features_extractor_kwargs,
             lr_schedule=self._dummy_schedule,  # as SAC's policy: not needed to load the policy alone
@@ -623,6 +634,10 @@ class MOMPOPolicy(BasePolicy):
         features = self.extract_features(obs, self.actor_features_extractor)
         return self.actor(features)
 
+    def squash(self, samples: th.Tensor) -> th.Tensor:
+        """The actions (normalised units) of Gaussian samples: ``tanh`` with ``squash_actions``, else themselves."""
+        return th.tanh(samples) if self.squash_actions else samples
+
     def teacher_epsilons(self, obs: PyTorchObs) -> th.Tensor:
         """The agent-chosen teacher bounds epsilon_i(o) [B, n_learned_epsilons] of the online policy."""
         if self.actor.epsilon_head is None:
@@ -633,7 +648,7 @@ class MOMPOPolicy(BasePolicy):
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         mean, stddev = self.distribution(observation)
-        action = mean if deterministic else mean + stddev * th.randn_like(mean)
+        action = self.squash(mean if deterministic else mean + stddev * th.randn_like(mean))
         # Normalised -> env units; BasePolicy.predict then clips to the bounds.
         return self.action_low + 0.5 * (action + 1.0) * (self.action_high - self.action_low)
 

@@ -182,9 +182,11 @@ class Teacher(nn.Module):
 
     def __init__(self, kind: str, encoder: nn.Module, mean_head: nn.Module, stddev: nn.Module | nn.Parameter,
                  observation_space: spaces.Box, action_space: spaces.Box, std_scale: float = 1.0,
-                 min_std: float = 0.0, source: str = "") -> None:  # fmt: skip
+                 min_std: float = 0.0, source: str = "", squashed: bool | None = None) -> None:  # fmt: skip
         super().__init__()
         self.kind, self.encoder, self.mean_head = kind, encoder, mean_head
+        #: actions are tanh of the Gaussian's samples (SAC, TQC, MOMPO with ``squash_actions``)
+        self.squashed = kind == "sac" if squashed is None else bool(squashed)
         if isinstance(stddev, nn.Parameter):
             self.log_std = stddev  # PPO: a parameter vector
             self.stddev_head = None
@@ -350,8 +352,11 @@ class Teacher(nn.Module):
                                        f"declared spaces (observation {obs_size}, action {action_space.shape[0]}) and "
                                        f"net_arch {list(arch)} need {tuple(tensor.shape)}")  # fmt: skip
         actor.load_state_dict({k: actor_state[k] for k in expected})
+        squashed = policy_kwargs.get("squash_actions", False)
+        if not isinstance(squashed, bool):
+            raise TeacherLoadError(f"{source}: squash_actions must be true or false, got {squashed!r}")
         teacher = cls("mompo", actor.encoder, actor.mean_head, actor.stddev_head, observation_space, action_space,
-                      std_scale=actor._std_scale, min_std=min_std, source=source)  # fmt: skip
+                      std_scale=actor._std_scale, min_std=min_std, source=source, squashed=squashed)  # fmt: skip
         if "obs_normalizer.mean" in state or "obs_normalizer.var" in state:
             clip = policy_kwargs.get("obs_clip", 10.0)
             if not isinstance(clip, (int, float)) or isinstance(clip, bool):
@@ -434,7 +439,7 @@ class Teacher(nn.Module):
         mean, stddev = self.distribution(obs)
         squeeze = actions.dim() == 2
         acts = actions.unsqueeze(0) if squeeze else actions
-        if self.kind == "sac":
+        if self.squashed:
             eps = th.finfo(acts.dtype).eps
             clipped = acts.clamp(-1.0 + eps, 1.0 - eps)
             gaussian_actions = 0.5 * (clipped.log1p() - (-clipped).log1p())  # atanh, as SB3's TanhBijector.inverse

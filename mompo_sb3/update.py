@@ -69,11 +69,12 @@ class UpdateConfig:
 class TargetPass(NamedTuple):
     """The target networks' output for one batch (no gradient)."""
 
-    sampled: th.Tensor  # [N, B, D] actions of the target policy at s' (normalised units)
+    sampled: th.Tensor  # [N, B, D] samples of the target policy's Gaussian at s' (normalised units)
     mean_old: th.Tensor  # [B, D] target policy at s'
     stddev_old: th.Tensor  # [B, D]
     target_probs: th.Tensor  # [B, R, A] projected n-step target of each critic head
     q_values: th.Tensor  # [K, N, B] every objective's Q on the samples (the first R from the target critic)
+    actions: th.Tensor  # [N, B, D] the samples as actions: ``policy.squash(sampled)`` (the same tensor without tanh)
 
 
 class EStep(NamedTuple):
@@ -120,15 +121,16 @@ def target_distributions(
     atoms = policy.atoms  # [A]
     mean_old, stddev_old = policy.distribution(next_observations, target=True)  # [B, D]
     sampled = mean_old + stddev_old * noise  # [N, B, D]
+    actions = policy.squash(sampled)  # [N, B, D]
     features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
-    logits = critic_samples(features, sampled)  # [N, B, R, A]
+    logits = critic_samples(features, actions)  # [N, B, R, A]
     probs = th.softmax(logits.float(), dim=-1)  # [N, B, R, A]
     q_reward = (probs @ atoms).permute(2, 0, 1)  # [R, N, B]
     bootstrap = probs.mean(dim=0)  # [B, R, A]: the mixture over the N samples
     target_probs = categorical_l2_project(
         bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms, uniform=policy.atom_spacing == "linear"
     )
-    return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward)
+    return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions)
 
 
 @th.no_grad()
@@ -144,7 +146,7 @@ def target_pass(distributions: Callable[..., TargetPass], value_objectives: Sequ
     result = distributions(data.next_observations, rewards, discounts, noise)
     q_values = [result.q_values]
     for objective in value_objectives:
-        q_values.append(objective.q_values(data.next_observations, result.sampled).unsqueeze(0))  # [1, N, B]
+        q_values.append(objective.q_values(data.next_observations, result.actions).unsqueeze(0))  # [1, N, B]
     return result._replace(q_values=th.cat(q_values, dim=0))  # [K, N, B]
 
 
@@ -202,7 +204,7 @@ def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Ten
     """
     with th.no_grad():
         features = policy.extract_features(next_observations, policy.critic_features_extractor)  # [B, F]
-    actions = mean + stddev * th.randn_like(mean)  # [B, D]
+    actions = policy.squash(mean + stddev * th.randn_like(mean))  # [B, D]
     weights = {name: value.detach() for name, value in policy.critic.named_parameters()}
     with th.autocast(config.device_type, dtype=th.bfloat16, enabled=config.bf16_critic):
         logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
