@@ -136,6 +136,9 @@ def main() -> None:
         "small-budget-b128": dict(batch_size=128),
         # run 8's lever: the pathwise task term (one more online-critic pass per update)
         "small-budget-reparam": dict(reparam_weight=1.0),
+        # run 11/12's levers: a tanh-squashed policy with the pathwise term, no action penalty
+        "small-budget-tanh": dict(reparam_weight=1.0, action_penalty_epsilon=None, policy_kwargs={"squash_actions": True}),
+        "small-budget-lean-b128": dict(n_action_samples=10, batch_size=128, policy_kwargs=lean_encoder),
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)

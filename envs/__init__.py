@@ -24,7 +24,7 @@ if "MUJOCO_GL" not in _os.environ and not (_os.environ.get("DISPLAY") or _os.env
 
 from gymnasium.envs.registration import register, registry  # noqa: E402
 
-from mompo_envs.base import DmControlEnv  # noqa: E402
+from mompo_envs.base import DmControlEnv, check_action_repeat  # noqa: E402
 from mompo_envs.humanoid import HumanoidStandEnv, HumanoidWalkEnv, HumanoidWalkUprightTerminatingEnv  # noqa: E402
 from mompo_envs.point_mass import PointMassLineXEnv, PointMassLineYEnv, PointMassOriginEnv  # noqa: E402
 
@@ -55,6 +55,7 @@ __all__ = [
     "DM_CONTROL_TWIN",
     "ENV_IDS",
     "DmControlEnv",
+    "check_action_repeat",
     "HumanoidStandEnv",
     "HumanoidWalkEnv",
     "HumanoidWalkUprightTerminatingEnv",

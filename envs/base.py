@@ -31,6 +31,13 @@ from mompo_envs.rewards import check_margin
 _OBS_DTYPES = (np.float32, np.float64)
 
 
+def check_action_repeat(value: Any, name: str = "action_repeat") -> int:
+    """``value`` as an int if it is an integer >= 1 (control steps per action), else ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1 (control steps per action), got {value!r}")
+    return int(value)
+
+
 class DmControlEnv(gym.Env, EzPickle):
     """Shared machinery of the suite's environments; see the subclasses for the user manual.
 
@@ -87,11 +94,8 @@ class DmControlEnv(gym.Env, EzPickle):
         if dtype not in [np.dtype(d) for d in _OBS_DTYPES]:
             raise ValueError(f"obs_dtype must be np.float32 or np.float64, got {obs_dtype!r}")
 
-        if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) or action_repeat < 1:
-            raise ValueError(f"action_repeat must be an integer >= 1 (control steps per action), got {action_repeat!r}")
-
         self.render_mode = render_mode
-        self.action_repeat = int(action_repeat)
+        self.action_repeat = check_action_repeat(action_repeat)
         self._control_steps = 0  # control steps since reset (the time limit counts these with action_repeat > 1)
         self._control_step_limit: int | None = None
         self.width, self.height, self.camera_id = int(width), int(height), camera_id

@@ -45,6 +45,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import mompo_envs  # noqa: F401
+from mompo_envs import check_action_repeat
 from mompo_sb3 import MOMPO
 from mompo_sb3.runtime import FAST_OPTIONS
 
@@ -342,9 +343,10 @@ def main(argv: list[str] | None = None) -> dict:
         except ValueError as err:
             parser.error(str(err))
     if args.action_repeat is not None:
-        if args.action_repeat < 1:
-            parser.error(f"--action-repeat must be an integer >= 1, got {args.action_repeat}")
-        env_kwargs["action_repeat"] = args.action_repeat
+        try:  # the env's own check, before anything is written
+            env_kwargs["action_repeat"] = check_action_repeat(args.action_repeat, "--action-repeat")
+        except ValueError as err:
+            parser.error(str(err))
     repeat = int(env_kwargs.get("action_repeat", 1))
     run_dir = args.runs / (args.run_name or f"{name}-s{args.seed}")
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -369,5 +369,5 @@ def test_train_script_refuses_a_bad_action_repeat(tmp_path, value, capsys):
 
     with pytest.raises(SystemExit):
         main(["point_mass-line-x", "--action-repeat", value, "--runs", str(tmp_path), "--out", str(tmp_path)])
-    assert f"--action-repeat must be an integer >= 1, got {value}" in capsys.readouterr().err
+    assert f"--action-repeat must be an integer >= 1 (control steps per action), got {value}" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
