@@ -24,6 +24,7 @@ from mompo_sb3.objectives import ActionPenalty, Objective, RewardObjective, Valu
 from mompo_sb3.policies import (
     AutocastCritic,
     CnnMOMPOPolicy,
+    CriticEnsemble,
     DistributionalCritic,
     EncodedCritic,
     GaussianActor,
@@ -150,8 +151,8 @@ class MOMPO(OffPolicyAlgorithm):
     }
     policy: MOMPOPolicy
     actor: GaussianActor
-    critic: DistributionalCritic | EncodedCritic
-    critic_target: DistributionalCritic | EncodedCritic
+    critic: DistributionalCritic | EncodedCritic | CriticEnsemble
+    critic_target: DistributionalCritic | EncodedCritic | CriticEnsemble
     _low_precision_target: LowPrecisionCritic | AutocastCritic | None
     _update: UpdateFunctions | None
 
@@ -424,7 +425,7 @@ class MOMPO(OffPolicyAlgorithm):
             # Compiled on its own unless compile_update compiles it into the whole target pass.
             compile = self.compile_target and not self.compile_update
             target = self.critic_target
-            if isinstance(target, EncodedCritic):
+            if isinstance(target, (EncodedCritic, CriticEnsemble)):
                 self._low_precision_target = AutocastCritic(target, th.bfloat16, compile=compile)
             else:
                 self._low_precision_target = LowPrecisionCritic(target, th.bfloat16, compile=compile)

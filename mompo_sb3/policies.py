@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -271,6 +272,33 @@ class DistributionalCritic(nn.Module):
         return self(features.expand(actions.shape[0], *features.shape), actions)
 
 
+class CriticEnsemble(nn.Module):
+    """``n`` independent critics (own weights, own initialisation) evaluated as one.
+
+    Outputs are the members' logits side by side, ``[..., n * R, A]`` (member-major), so code that
+    treats the critic's heads alike (the cross-entropy, the bf16 autocast evaluation) needs no
+    change; :func:`mompo_sb3.update.target_distributions` takes, per sample and objective, the
+    member with the lowest Q (the clipped double Q of TD3 and SAC), and the pathwise step the
+    lowest member Q.
+    """
+
+    optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
+
+    def __init__(self, members: Sequence[DistributionalCritic | EncodedCritic]) -> None:
+        super().__init__()
+        self.members: Sequence[DistributionalCritic | EncodedCritic] = nn.ModuleList(members)  # type: ignore[assignment]
+        first = members[0]
+        self.n_members = len(members)
+        self.n_heads = self.n_members * int(first.n_heads)
+        self.n_atoms, self.features_dim = int(first.n_atoms), int(first.features_dim)
+
+    def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:  # -> [..., n * R, A]
+        return th.cat([member(features, actions) for member in self.members], dim=-2)
+
+    def forward_samples(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:  # -> [N, B, n * R, A]
+        return th.cat([member.forward_samples(features, actions) for member in self.members], dim=-2)
+
+
 def _mixed_precision_forward(
     features: th.Tensor,  # [B, F] fp32, one row per state
     actions: th.Tensor,  # [N, B, D] fp32, N sampled actions per state
@@ -348,11 +376,11 @@ class LowPrecisionCritic:
 
 
 class AutocastCritic:
-    """Low-precision evaluation of an :class:`EncodedCritic` over N actions per state: its
+    """Low-precision evaluation of an :class:`EncodedCritic` (or a :class:`CriticEnsemble`) over N actions per state: its
     ``forward_samples`` under bf16 autocast (optionally compiled). The same interface as
     :class:`LowPrecisionCritic`; it reads the critic's own weights, so :meth:`refresh` has nothing to do."""
 
-    def __init__(self, critic: EncodedCritic, dtype: th.dtype = th.bfloat16, compile: bool = False) -> None:
+    def __init__(self, critic: EncodedCritic | CriticEnsemble, dtype: th.dtype = th.bfloat16, compile: bool = False) -> None:
         self.critic, self.dtype = critic, dtype
         self._forward = (
             CompiledOrEager(self._autocast_forward, "the bf16 target critic") if compile else self._autocast_forward
@@ -416,6 +444,10 @@ class MOMPOPolicy(BasePolicy):
         A dict ``{"width": 256, "blocks": 2, "expansion": 4}``: an :class:`EncodedCritic`, whose
         state encoder (residual LayerNorm blocks) runs once per state and whose head
         (``net_arch["qf"]``) runs once per action.
+    :param n_critics: 1 (default, the paper's) or more independent critics (a
+        :class:`CriticEnsemble`), each trained on the same target; the target and the E-step use,
+        per sample, the lowest member Q (clipped double Q, as SAC and TD3 against over-estimation),
+        and so does the pathwise step. Each member costs a whole critic.
     :param squash_actions: ``False`` (default, the paper's): actions are the Gaussian's samples,
         clipped to the bounds by the env and the critic. ``True``: actions are ``tanh`` of them (as
         SAC's), so a mean past a bound still gives distinct actions. The Gaussian, its trust regions
@@ -428,8 +460,8 @@ class MOMPOPolicy(BasePolicy):
     critic_features_extractor: BaseFeaturesExtractor
     actor: GaussianActor
     actor_target: GaussianActor
-    critic: DistributionalCritic | EncodedCritic
-    critic_target: DistributionalCritic | EncodedCritic
+    critic: DistributionalCritic | EncodedCritic | CriticEnsemble
+    critic_target: DistributionalCritic | EncodedCritic | CriticEnsemble
     obs_normalizer: ObservationNormalizer | None
     duals: Duals
     dual_optimizer: th.optim.Optimizer
@@ -463,6 +495,7 @@ class MOMPOPolicy(BasePolicy):
         atom_scale: float = 0.01,
         critic_encoder: dict[str, int] | None = None,
         squash_actions: bool = False,
+        n_critics: int = 1,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
@@ -520,6 +553,9 @@ class MOMPOPolicy(BasePolicy):
         if not isinstance(squash_actions, (bool, np.bool_)):
             raise ValueError(f"squash_actions must be True or False, got {squash_actions!r}")
         self.squash_actions = bool(squash_actions)
+        if isinstance(n_critics, bool) or not isinstance(n_critics, (int, np.integer)) or not 1 <= n_critics <= 10:
+            raise ValueError(f"n_critics must be an integer from 1 to 10, got {n_critics!r}")
+        self.n_critics = int(n_critics)
         self.atom_spacing, self.atom_scale = str(atom_spacing), float(atom_scale)
         self.register_buffer(
             "atoms", make_atoms(self.v_min, self.v_max, self.n_atoms, self.atom_spacing, self.atom_scale), persistent=False
@@ -543,15 +579,8 @@ class MOMPOPolicy(BasePolicy):
             if self.normalize_observations
             else None
         )
-        if self.critic_encoder is None:
-            # symlog atoms (not the paper's) start, as the encoded critic always does, with the mass near 0
-            initial = int(self.atoms.abs().argmin()) if self.atom_spacing == "symlog" else None
-            self.critic = DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads,
-                                               self.n_atoms, initial_atom=initial)  # fmt: skip
-        else:
-            self.critic = EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms,
-                                        initial_atom=int(self.atoms.abs().argmin()),
-                                        **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
+        critics = [self._make_critic(features_dim, action_dim) for _ in range(self.n_critics)]
+        self.critic = critics[0] if self.n_critics == 1 else CriticEnsemble(critics)
         self.duals = Duals(self.n_objectives, action_dim, **self.dual_kwargs)
         # Targets: hard copies, never trained directly.
         self.actor_features_extractor_target = copy.deepcopy(self.actor_features_extractor)
@@ -566,6 +595,16 @@ class MOMPOPolicy(BasePolicy):
         self.actor.optimizer = self.optimizer_class(actor_params, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self.critic.optimizer = self.optimizer_class(critic_params, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self.dual_optimizer = th.optim.Adam(self.duals.parameters(), lr=self.dual_learning_rate, fused=True)
+
+    def _make_critic(self, features_dim: int, action_dim: int) -> DistributionalCritic | EncodedCritic:
+        if self.critic_encoder is None:
+            # symlog atoms (not the paper's) start, as the encoded critic always does, with the mass near 0
+            initial = int(self.atoms.abs().argmin()) if self.atom_spacing == "symlog" else None
+            return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads,
+                                        self.n_atoms, initial_atom=initial)  # fmt: skip
+        return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms,
+                             initial_atom=int(self.atoms.abs().argmin()),
+                             **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
 
     # ---------------------------------------------------------------- structure
     def online_target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
@@ -599,6 +638,7 @@ class MOMPOPolicy(BasePolicy):
             atom_scale=self.atom_scale,
             critic_encoder=self.critic_encoder,
             squash_actions=self.squash_actions,
+            n_critics=self.n_critics,
             features_extractor_class=self.features_extractor_class,
             features_extractor_kwargs=self.features_extractor_kwargs,
             lr_schedule=self._dummy_schedule,  # as SAC's policy: not needed to load the policy alone

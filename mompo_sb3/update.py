@@ -123,8 +123,13 @@ def target_distributions(
     sampled = mean_old + stddev_old * noise  # [N, B, D]
     actions = policy.squash(sampled)  # [N, B, D]
     features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
-    logits = critic_samples(features, actions)  # [N, B, R, A]
-    probs = th.softmax(logits.float(), dim=-1)  # [N, B, R, A]
+    logits = critic_samples(features, actions)  # [N, B, C * R, A] (C critics, member-major)
+    probs = th.softmax(logits.float(), dim=-1)  # [N, B, C * R, A]
+    n_critics = policy.n_critics
+    if n_critics > 1:  # per sample and objective, the member with the lowest Q (clipped double Q)
+        probs = probs.view(*probs.shape[:2], n_critics, -1, probs.shape[-1])  # [N, B, C, R, A]
+        lowest = (probs @ atoms).argmin(dim=2, keepdim=True)  # [N, B, 1, R]
+        probs = probs.gather(2, lowest.unsqueeze(-1).expand(-1, -1, -1, -1, probs.shape[-1])).squeeze(2)  # [N, B, R, A]
     q_reward = (probs @ atoms).permute(2, 0, 1)  # [R, N, B]
     bootstrap = probs.mean(dim=0)  # [B, R, A]: the mixture over the N samples
     target_probs = categorical_l2_project(
@@ -209,7 +214,9 @@ def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Ten
     with th.autocast(config.device_type, dtype=th.bfloat16, enabled=config.bf16_critic):
         logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
     temperatures = temperatures.detach().reshape(-1)  # [K] (a scalar: the task's alone)
-    value = th.softmax(logits[:, 0].float(), dim=-1) @ policy.atoms / temperatures[0]  # [B]
+    logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])  # [B, C, R, A]
+    q_task = th.softmax(logits[:, :, 0].float(), dim=-1) @ policy.atoms  # [B, C]
+    value = q_task.min(dim=1).values / temperatures[0]  # [B]: the lowest member's Q, as SAC's actor
     for index, objective in config.reparam_objectives:
         value = value + objective.q_values(next_observations, actions.unsqueeze(0)).squeeze(0) / temperatures[index]
     return -config.reparam_weight * value.mean()
@@ -226,8 +233,10 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
     # Critic: cross-entropy of the online critic against the projected target.
     critic_features = policy.extract_features(observations, policy.critic_features_extractor)
     with th.autocast(config.device_type, dtype=th.bfloat16, enabled=config.bf16_critic):
-        critic_logits = policy.critic(critic_features, actions)
-    critic_loss = categorical_cross_entropy(critic_logits.float(), target.target_probs)
+        critic_logits = policy.critic(critic_features, actions)  # [B, C * R, A]
+    # Every member learns the same target; times C, so that each member's loss keeps the scale of one critic's.
+    n_critics = policy.n_critics
+    critic_loss = categorical_cross_entropy(critic_logits.float(), target.target_probs.repeat(1, n_critics, 1)) * n_critics
 
     # M-step inputs: the online policy at s' (its encoder output feeds learned bounds).
     actor_features = policy.extract_features(next_observations, policy.actor_features_extractor)
