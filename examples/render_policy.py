@@ -12,7 +12,9 @@ Writes ``OUT/NAME.mp4`` (``--seconds`` of the deterministic policy: the Gaussian
 env's real-time frame rate) and ``OUT/NAME.png``, a strip of ``--frames`` evenly spaced frames,
 and prints the episode's return. Files are read with :meth:`mompo_sb3.Teacher.load` (no
 unpickling), so any SB3 Gaussian policy zip works; the env runs with ``action_repeat=1``
-(each control step is rendered).
+(each control step is rendered) and the policy decides every ``--action-repeat`` control steps,
+holding its action in between, as in training (default: the first shipped teacher's training
+repeat, from its JSON; else 1).
 """
 
 from __future__ import annotations
@@ -38,11 +40,26 @@ class Args:
     env: str = dataclasses.field(default="", metadata={"help": "suite id (default: mompo/<first teacher>-v0)"})
     name: str = dataclasses.field(default="", metadata={"help": "output file name (default: the policies' names)"})
     seconds: float = 10.0
+    action_repeat: int = dataclasses.field(
+        default=0, metadata={"help": "control steps per decision (0: the first shipped teacher's training repeat, else 1)"}
+    )
     frames: int = 8
     width: int = 320
     height: int = 240
     seed: int = 0
     out: Path = Path("outputs/videos")
+
+
+def policy_action(teacher: Teacher, obs: np.ndarray, action_space) -> np.ndarray:
+    """The deterministic action (the Gaussian's mean, tanh'd for a squashed policy) in env units."""
+    with th.no_grad():
+        mean, _ = teacher.distribution(th.as_tensor(obs[None], dtype=th.float32))
+        if teacher.squashed:
+            mean = th.tanh(mean)
+        action = mean[0].numpy()
+    if teacher.kind != "gaussian":  # policy units [-1, 1] -> env units
+        action = action_space.low + 0.5 * (action + 1.0) * (action_space.high - action_space.low)
+    return action.astype(np.float32)
 
 
 def render(teacher: Teacher, env_id: str, args: Args) -> tuple[list[np.ndarray], float]:
@@ -51,16 +68,11 @@ def render(teacher: Teacher, env_id: str, args: Args) -> tuple[list[np.ndarray],
     fps = env.metadata["render_fps"]
     obs, _ = env.reset(seed=args.seed)
     frames, total = [env.render()], 0.0
-    for _ in range(int(round(args.seconds * fps))):
-        with th.no_grad():
-            mean, _ = teacher.distribution(th.as_tensor(obs[None], dtype=th.float32))
-            if teacher.squashed:
-                mean = th.tanh(mean)
-            action = mean[0].numpy()
-        if teacher.kind != "gaussian":  # policy units [-1, 1] -> env units
-            low, high = env.action_space.low, env.action_space.high
-            action = low + 0.5 * (action + 1.0) * (high - low)
-        obs, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    for step in range(int(round(args.seconds * fps))):
+        if step % args.action_repeat == 0:  # a new decision; held in between, as in training
+            action = policy_action(teacher, obs, env.action_space)
+        obs, reward, terminated, truncated, _ = env.step(action)
         total += float(reward)
         frames.append(env.render())
         if terminated or truncated:
@@ -73,6 +85,10 @@ def main(argv: list[str] | None = None) -> dict:
     args = cli.parse_args(Args, __doc__, argv)
     if not args.teacher and not args.path:
         raise SystemExit("give at least one --teacher NAME or --path FILE")
+    if args.action_repeat == 0:
+        info = mompo_teachers.info(args.teacher[0]) if args.teacher else {}
+        args.action_repeat = int((info.get("env_kwargs") or {}).get("action_repeat", 1))
+    mompo_envs.check_action_repeat(args.action_repeat, "--action-repeat")
     policies = [mompo_teachers.load(t) for t in args.teacher] + [Teacher.load(p) for p in args.path]
     names = list(args.teacher) + [Path(p).stem for p in args.path]
     name = args.name or "+".join(names)

@@ -56,6 +56,38 @@ def test_render_policies_side_by_side(tmp_path):
     assert imageio.imread(tmp_path / "clip.png").shape[:2] == (2 * 48, 3 * 64)
 
 
+def test_render_holds_each_decision_for_the_action_repeat(monkeypatch, tmp_path):
+    """The policy decides every K control steps (its training's repeat); each control step is rendered."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("render_policy", Path(__file__).parents[1] / "examples/render_policy.py")
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "render_policy", module)  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    calls = []
+    original = module.policy_action
+    monkeypatch.setattr(module, "policy_action", lambda *a: calls.append(1) or original(*a))
+    teacher = mompo_teachers.load("point_mass-line-x")
+    args = module.Args(seconds=0.5, width=32, height=24, action_repeat=3)
+    frames, _ = module.render(teacher, "mompo/point_mass-origin-v0", args)
+    steps = len(frames) - 1
+    assert steps >= 10 and len(calls) == -(-steps // 3)
+    with pytest.raises(ValueError, match=r"--action-repeat must be an integer >= 1 .*got -1"):
+        module.main(["--teacher", "point_mass-line-x", "--action-repeat", "-1", "--out", str(tmp_path)])
+
+
+def test_evaluate_teacher_from_the_zip_alone():
+    """The shipped line-x teacher evaluates as its JSON says (921 over 20 episodes: > 800 on two)."""
+    import json
+
+    out = run_example("examples/evaluate_teacher.py", "--teacher", "point_mass-line-x", "--episodes", "2")
+    result = json.loads(out.strip().splitlines()[-1])
+    assert result["action_repeat"] == 1 and result["episodes"] == 2 and result["return_mean"] > 800, result
+    bad = subprocess.run([sys.executable, "examples/evaluate_teacher.py", "--teacher", "point_mass-line-x", "--episodes", "0"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert bad.returncode != 0 and "--episodes must be >= 1, got 0" in bad.stderr
+
+
 def test_checkpoint_diagnostics_reads_a_run(tmp_path):
     """One row per checkpoint, in step order, control steps = agent steps x action repeat; saturation in [0, 1]."""
     import csv
