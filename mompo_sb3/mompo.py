@@ -346,6 +346,7 @@ class MOMPO(OffPolicyAlgorithm):
         for objective in self.value_objectives:
             if isinstance(objective, TeacherObjective):
                 objective.bind(self.observation_space, self.action_space)  # type: ignore[arg-type]  # Box, checked by SB3
+                objective.pre_tanh = bool(self.policy_kwargs.get("squash_actions", False))
         self.policy_kwargs.update(
             n_learned_epsilons=len(self._learned_indices()),
             epsilon_max=self.teacher_epsilon_max,

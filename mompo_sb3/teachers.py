@@ -434,8 +434,14 @@ class Teacher(nn.Module):
         return mean, stddev * self.stddev_scale
 
     @th.no_grad()
-    def log_prob(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """log pi_T(a | s): obs [B, ...], actions [B, D] or [N, B, D] in policy units -> [B] or [N, B]."""
+    def log_prob(self, obs: th.Tensor, actions: th.Tensor, pre_tanh: bool = False) -> th.Tensor:
+        """log pi_T(a | s): obs [B, ...], actions [B, D] or [N, B, D] in policy units -> [B] or [N, B].
+
+        ``pre_tanh=True`` (a squashed teacher only; ignored otherwise): the density of ``atanh(a)``
+        under the teacher's Gaussian, without the tanh's log-Jacobian. For a learner that squashes
+        too, that is the density in the space where both Gaussians live: its KL to the learner is the
+        same, and it does not reward actions near the bounds (the Jacobian term grows without bound there).
+        """
         mean, stddev = self.distribution(obs)
         squeeze = actions.dim() == 2
         acts = actions.unsqueeze(0) if squeeze else actions
@@ -443,7 +449,9 @@ class Teacher(nn.Module):
             eps = th.finfo(acts.dtype).eps
             clipped = acts.clamp(-1.0 + eps, 1.0 - eps)
             gaussian_actions = 0.5 * (clipped.log1p() - (-clipped).log1p())  # atanh, as SB3's TanhBijector.inverse
-            out = gaussian_log_prob(gaussian_actions, mean, stddev) - th.log(1 - clipped.pow(2) + _TANH_EPS).sum(-1)
+            out = gaussian_log_prob(gaussian_actions, mean, stddev)
+            if not pre_tanh:
+                out = out - th.log(1 - clipped.pow(2) + _TANH_EPS).sum(-1)
         else:
             out = gaussian_log_prob(acts, mean, stddev)
         return out.squeeze(0) if squeeze else out
@@ -453,9 +461,9 @@ class Teacher(nn.Module):
             return actions
         return 2.0 * (actions - self.action_low) / (self.action_high - self.action_low) - 1.0
 
-    def log_prob_env(self, obs: th.Tensor, env_actions: th.Tensor) -> th.Tensor:
+    def log_prob_env(self, obs: th.Tensor, env_actions: th.Tensor, pre_tanh: bool = False) -> th.Tensor:
         """log-density of env-unit actions (up to the constant Jacobian of the [-1, 1] scaling)."""
-        return self.log_prob(obs, self.env_to_policy_units(env_actions))
+        return self.log_prob(obs, self.env_to_policy_units(env_actions), pre_tanh=pre_tanh)
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "source": self.source, "obs_shape": list(self.observation_space.shape),
@@ -496,12 +504,13 @@ class SwitchingTeacher(nn.Module):
         return obs.flatten(1)[:, self.feature_index] < self.threshold
 
     @th.no_grad()
-    def log_prob(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        return th.where(self.selects_below(obs), self.below.log_prob(obs, actions), self.above.log_prob(obs, actions))
+    def log_prob(self, obs: th.Tensor, actions: th.Tensor, pre_tanh: bool = False) -> th.Tensor:
+        below, above = self.below.log_prob(obs, actions, pre_tanh), self.above.log_prob(obs, actions, pre_tanh)
+        return th.where(self.selects_below(obs), below, above)
 
-    def log_prob_env(self, obs: th.Tensor, env_actions: th.Tensor) -> th.Tensor:
-        low = self.below.log_prob_env(obs, env_actions)
-        high = self.above.log_prob_env(obs, env_actions)
+    def log_prob_env(self, obs: th.Tensor, env_actions: th.Tensor, pre_tanh: bool = False) -> th.Tensor:
+        low = self.below.log_prob_env(obs, env_actions, pre_tanh)
+        high = self.above.log_prob_env(obs, env_actions, pre_tanh)
         return th.where(self.selects_below(obs), low, high)
 
     def describe(self) -> dict[str, Any]:
@@ -514,7 +523,9 @@ class TeacherObjective(ValueObjective):
 
     The learner's sampled actions (normalised units of the learner's action space) are mapped
     to env units, then to the teacher's policy units. ``epsilon="learned"`` makes the bound a
-    per-state output of the policy (see ``MOMPO(teacher_epsilon="learned")``).
+    per-state output of the policy (see ``MOMPO(teacher_epsilon="learned")``). With
+    ``pre_tanh`` (set by MOMPO for a learner with ``squash_actions``), a squashed teacher's
+    density is taken before its tanh (:meth:`Teacher.log_prob`).
     """
 
     allows_negative_epsilon = True  # a negative bound: "move away from this teacher"
@@ -528,6 +539,7 @@ class TeacherObjective(ValueObjective):
         self.teacher = teacher
         self.action_low: th.Tensor | None = None
         self.action_high: th.Tensor | None = None
+        self.pre_tanh = False
 
     @property
     def sign(self) -> float:
@@ -552,7 +564,7 @@ class TeacherObjective(ValueObjective):
         if self.action_low is None or self.action_high is None:
             raise RuntimeError(f"teacher objective {self.name!r} is not bound to an action space (MOMPO binds it)")
         env_actions = self.action_low + 0.5 * (actions + 1.0) * (self.action_high - self.action_low)
-        return self.sign * self.teacher.log_prob_env(observations, env_actions)
+        return self.sign * self.teacher.log_prob_env(observations, env_actions, pre_tanh=self.pre_tanh)
 
     def describe(self) -> dict[str, Any]:
         return {"class": "TeacherObjective", "name": self.name, "epsilon": "learned" if self.learned else self.epsilon,
