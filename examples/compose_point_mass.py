@@ -55,14 +55,7 @@ def rollout(policy, env: gym.Env, seed: int) -> tuple[np.ndarray, float]:
 
 
 def teacher_policy(teacher):
-    def act(obs):
-        with th.no_grad():
-            mean, _ = teacher.distribution(th.as_tensor(obs[None], dtype=th.float32))
-            if teacher.squashed:
-                mean = th.tanh(mean)
-        return np.clip(mean[0].numpy(), -1.0, 1.0)
-
-    return act
+    return teacher.deterministic_action
 
 
 def model_policy(model):

@@ -41,28 +41,19 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(f"--episodes must be >= 1, got {args.episodes}")
     th.set_num_threads(args.threads)
     teacher = mompo_teachers.load(args.teacher) if args.teacher else Teacher.load(args.path)
-    repeat = args.action_repeat
-    if repeat == 0:
-        info = mompo_teachers.info(args.teacher) if args.teacher else {}
-        repeat = int((info.get("env_kwargs") or {}).get("action_repeat", 1))
+    repeat = args.action_repeat or (mompo_teachers.action_repeat(args.teacher) if args.teacher else 1)
     repeat = mompo_envs.check_action_repeat(repeat, "--action-repeat")
     env_id = args.env or f"mompo/{args.teacher}-v0"
     if env_id not in gym.registry:
         raise SystemExit(f"unknown env {env_id!r}; pass --env, one of {sorted(mompo_envs.ENV_IDS)}")
     env = gym.make(env_id, action_repeat=repeat)
     teacher.check_spaces(env.observation_space, env.action_space)
-    low, high = env.action_space.low, env.action_space.high
     returns, lengths = [], []
     for episode in range(args.episodes):
         obs, _ = env.reset(seed=args.first_seed + episode)
         total, steps, done = 0.0, 0, False
         while not done:
-            with th.no_grad():
-                mean, _ = teacher.distribution(th.as_tensor(obs[None], dtype=th.float32))
-                action = (th.tanh(mean) if teacher.squashed else mean)[0].numpy()
-            if teacher.kind != "gaussian":  # policy units [-1, 1] -> env units
-                action = low + 0.5 * (np.clip(action, -1.0, 1.0) + 1.0) * (high - low)
-            obs, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
+            obs, reward, terminated, truncated, _ = env.step(teacher.deterministic_action(obs))
             total, steps, done = total + float(reward), steps + 1, terminated or truncated
         returns.append(total)
         lengths.append(steps)

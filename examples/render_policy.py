@@ -24,7 +24,6 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch as th
 
 import mompo_envs  # noqa: F401  (registers the tasks; sets MUJOCO_GL=egl when headless)
 import mompo_teachers
@@ -50,18 +49,6 @@ class Args:
     out: Path = Path("outputs/videos")
 
 
-def policy_action(teacher: Teacher, obs: np.ndarray, action_space) -> np.ndarray:
-    """The deterministic action (the Gaussian's mean, tanh'd for a squashed policy) in env units."""
-    with th.no_grad():
-        mean, _ = teacher.distribution(th.as_tensor(obs[None], dtype=th.float32))
-        if teacher.squashed:
-            mean = th.tanh(mean)
-        action = mean[0].numpy()
-    if teacher.kind != "gaussian":  # policy units [-1, 1] -> env units
-        action = action_space.low + 0.5 * (action + 1.0) * (action_space.high - action_space.low)
-    return action.astype(np.float32)
-
-
 def render(teacher: Teacher, env_id: str, args: Args) -> tuple[list[np.ndarray], float]:
     env = gym.make(env_id, render_mode="rgb_array", width=args.width, height=args.height)
     teacher.check_spaces(env.observation_space, env.action_space)
@@ -71,7 +58,7 @@ def render(teacher: Teacher, env_id: str, args: Args) -> tuple[list[np.ndarray],
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     for step in range(int(round(args.seconds * fps))):
         if step % args.action_repeat == 0:  # a new decision; held in between, as in training
-            action = policy_action(teacher, obs, env.action_space)
+            action = teacher.deterministic_action(obs)
         obs, reward, terminated, truncated, _ = env.step(action)
         total += float(reward)
         frames.append(env.render())
@@ -86,8 +73,7 @@ def main(argv: list[str] | None = None) -> dict:
     if not args.teacher and not args.path:
         raise SystemExit("give at least one --teacher NAME or --path FILE")
     if args.action_repeat == 0:
-        info = mompo_teachers.info(args.teacher[0]) if args.teacher else {}
-        args.action_repeat = int((info.get("env_kwargs") or {}).get("action_repeat", 1))
+        args.action_repeat = mompo_teachers.action_repeat(args.teacher[0]) if args.teacher else 1
     mompo_envs.check_action_repeat(args.action_repeat, "--action-repeat")
     policies = [mompo_teachers.load(t) for t in args.teacher] + [Teacher.load(p) for p in args.path]
     names = list(args.teacher) + [Path(p).stem for p in args.path]

@@ -456,6 +456,17 @@ class Teacher(nn.Module):
             out = gaussian_log_prob(acts, mean, stddev)
         return out.squeeze(0) if squeeze else out
 
+    @th.no_grad()
+    def deterministic_action(self, obs: np.ndarray) -> np.ndarray:
+        """The deterministic action for one observation, in env units: the Gaussian's mean (tanh'd
+        for a squashed teacher), mapped from policy units [-1, 1] for SAC/TQC/MOMPO teachers."""
+        mean, _ = self.distribution(th.as_tensor(np.asarray(obs)[None], dtype=th.float32))
+        action = (th.tanh(mean) if self.squashed else mean)[0].cpu().numpy()
+        if self.kind != "gaussian":
+            low, high = self.action_space.low, self.action_space.high
+            action = low + 0.5 * (np.clip(action, -1.0, 1.0) + 1.0) * (high - low)
+        return action.astype(np.float32)
+
     def env_to_policy_units(self, actions: th.Tensor) -> th.Tensor:
         if self.kind == "gaussian":
             return actions

@@ -31,6 +31,11 @@ def path(name: str) -> Path:
     return candidate
 
 
+def action_repeat(name: str) -> int:
+    """The action repeat a shipped teacher was trained (and evaluated) with (1 when its JSON names none)."""
+    return int((info(name).get("env_kwargs") or {}).get("action_repeat", 1))
+
+
 def info(name: str) -> dict[str, Any]:
     """How the teacher was trained and how it evaluated (the JSON written by the training script)."""
     record = ZOO / f"{name}.json"
@@ -47,4 +52,4 @@ def load(name: str, device: str = "cpu"):
     return Teacher.load(path(name), device=device)
 
 
-__all__ = ["ZOO", "available", "info", "load", "path"]
+__all__ = ["ZOO", "action_repeat", "available", "info", "load", "path"]

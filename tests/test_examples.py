@@ -65,9 +65,9 @@ def test_render_holds_each_decision_for_the_action_repeat(monkeypatch, tmp_path)
     monkeypatch.setitem(sys.modules, "render_policy", module)  # dataclasses look their module up
     spec.loader.exec_module(module)
     calls = []
-    original = module.policy_action
-    monkeypatch.setattr(module, "policy_action", lambda *a: calls.append(1) or original(*a))
     teacher = mompo_teachers.load("point_mass-line-x")
+    original = teacher.deterministic_action
+    monkeypatch.setattr(teacher, "deterministic_action", lambda obs: calls.append(1) or original(obs))
     args = module.Args(seconds=0.5, width=32, height=24, action_repeat=3)
     frames, _ = module.render(teacher, "mompo/point_mass-origin-v0", args)
     steps = len(frames) - 1
