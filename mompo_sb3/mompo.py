@@ -111,6 +111,13 @@ class MOMPO(OffPolicyAlgorithm):
         teachers) take the same pathwise step, ``Q_k / eta_k`` on the same sample, so that the
         pathwise task step cannot push the policy's mean past the action bounds unopposed.
         Default False (the task alone).
+    :param entropy_coef: ``None`` (default, the paper's): no entropy term. With ``reparam_weight`` > 0,
+        the pathwise step maximises SAC's soft value ``Q_task - alpha log pi(a|s')`` instead of
+        ``Q_task`` (``log pi`` of the squashed action with ``squash_actions``): a float alpha >= 0
+        (reward units) fixed, or ``"auto"`` / ``"auto_<init>"`` learned as SAC learns it (initial
+        value 1 or ``<init>``, at ``learning_rate``) so that the entropy tracks ``target_entropy``.
+        Logged as ``train/entropy`` and ``train/entropy_coef``.
+    :param target_entropy: the learned alpha's target, ``"auto"`` (SAC's ``-dim(A)``) or a float.
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
@@ -186,6 +193,8 @@ class MOMPO(OffPolicyAlgorithm):
         epsilon_stddev: float = 5e-6,
         reparam_weight: float = 0.0,
         reparam_value_objectives: bool = False,
+        entropy_coef: float | str | None = None,
+        target_entropy: float | str = "auto",
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
         v_min: float = -150.0,
@@ -237,6 +246,8 @@ class MOMPO(OffPolicyAlgorithm):
         self.epsilon_mean, self.epsilon_stddev = float(epsilon_mean), float(epsilon_stddev)
         self.reparam_weight = float(reparam_weight)
         self.reparam_value_objectives = bool(reparam_value_objectives)
+        self.entropy_coef = entropy_coef
+        self.target_entropy = target_entropy
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
@@ -301,6 +312,7 @@ class MOMPO(OffPolicyAlgorithm):
         if self.reparam_value_objectives and self.reparam_weight == 0:
             raise ValueError("reparam_value_objectives=True has no effect without reparam_weight > 0 "
                              f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
+        self._entropy_setting()  # raises on a bad entropy_coef / target_entropy
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
@@ -315,6 +327,40 @@ class MOMPO(OffPolicyAlgorithm):
             )
         if self.n_vector_rewards and isinstance(self.observation_space, spaces.Dict):
             raise ValueError("vector-reward objectives need a Box observation space")
+
+    def _entropy_setting(self) -> tuple[float | None, bool, float]:
+        """(initial alpha or None, learned?, target entropy) from ``entropy_coef`` and ``target_entropy``."""
+        value = getattr(self, "entropy_coef", None)  # zips saved before the option lack it
+        if value is None:
+            return None, False, 0.0
+        allowed = "None, a finite number >= 0, 'auto' or 'auto_<initial value > 0>'"
+        if isinstance(value, str):
+            if not value.startswith("auto"):
+                raise ValueError(f"entropy_coef must be {allowed}, got {value!r}")
+            try:
+                init = float(value[5:]) if value.startswith("auto_") else (1.0 if value == "auto" else float("nan"))
+            except ValueError:
+                init = float("nan")
+            if not (init > 0 and math.isfinite(init)):
+                raise ValueError(f"entropy_coef must be {allowed}, got {value!r}")
+            learned = True
+        elif isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0 and math.isfinite(value):
+            init, learned = float(value), False
+        else:
+            raise ValueError(f"entropy_coef must be {allowed}, got {value!r}")
+        if self.reparam_weight == 0:
+            raise ValueError(f"entropy_coef={value!r} acts through the pathwise step: it needs reparam_weight > 0 "
+                             f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
+        target = getattr(self, "target_entropy", "auto")
+        action_dim = int(np.prod(self.action_space.shape or (1,)))
+        if isinstance(target, str) and target == "auto":
+            target_value = -float(action_dim)
+        elif isinstance(target, (int, float)) and not isinstance(target, bool) and math.isfinite(target):
+            target_value = float(target)
+        else:
+            raise ValueError(f"target_entropy must be 'auto' (-dim(A) = {-action_dim}) or a finite number, got {target!r}")
+        # a fixed alpha of 0 is kept as the smallest positive float, so the policy's log stays finite
+        return max(init, 1e-30), learned, target_value
 
     def _learned_indices(self) -> list[int]:
         return [k for k, o in enumerate(self.objectives) if o.learned]
@@ -358,6 +404,9 @@ class MOMPO(OffPolicyAlgorithm):
             init_temperature=self.init_temperature,
             dual_learning_rate=self.dual_learning_rate,
         )
+        init_entropy_coef, learn_entropy_coef, _ = self._entropy_setting()
+        if init_entropy_coef is not None:  # absent otherwise: policies saved before the option stay loadable
+            self.policy_kwargs.update(init_entropy_coef=init_entropy_coef, learn_entropy_coef=learn_entropy_coef)
         with warnings.catch_warnings():
             if "n_steps" in self.replay_buffer_kwargs:  # a loaded model: its buffer class already has them
                 warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
@@ -436,6 +485,7 @@ class MOMPO(OffPolicyAlgorithm):
         """The update's constants, from the objectives and the current options."""
         learned = self._learned_indices()
         device = self.device
+        entropy = self._entropy_setting()
         return update.UpdateConfig(
             epsilons=th.tensor([o.kl_bound for o in self.objectives], dtype=th.float32, device=device),
             fixed_index=th.tensor([k for k in range(len(self.objectives)) if k not in learned], device=device),
@@ -449,6 +499,9 @@ class MOMPO(OffPolicyAlgorithm):
             device_type=device.type,
             reparam_weight=getattr(self, "reparam_weight", 0.0),  # zips saved before the option lack it
             reparam_objectives=self._reparam_objectives(),
+            entropy_bonus=entropy[0] is not None,
+            learn_entropy_coef=entropy[1],
+            target_entropy=entropy[2],
         )
 
     def _reparam_objectives(self) -> tuple[tuple[int, ValueObjective], ...]:

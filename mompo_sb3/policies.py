@@ -454,6 +454,10 @@ class MOMPOPolicy(BasePolicy):
         and the M-step's likelihood live before the tanh (a KL is the same on either side of it);
         the critic and the value objectives see the squashed actions; a teacher loaded from such a
         model applies the tanh correction as for SAC.
+    :param init_entropy_coef: ``None`` (default): no entropy term. A value > 0: the coefficient
+        alpha of the pathwise step's entropy bonus (set by ``MOMPO(entropy_coef=...)``), kept as
+        ``log_entropy_coef``; learned (``learn_entropy_coef``, SAC's rule, at the policy's
+        learning rate, in its own group of ``dual_optimizer``) or fixed.
     """
 
     actor_features_extractor: BaseFeaturesExtractor
@@ -496,6 +500,8 @@ class MOMPOPolicy(BasePolicy):
         critic_encoder: dict[str, int] | None = None,
         squash_actions: bool = False,
         n_critics: int = 1,
+        init_entropy_coef: float | None = None,
+        learn_entropy_coef: bool = False,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
@@ -556,6 +562,10 @@ class MOMPOPolicy(BasePolicy):
         if isinstance(n_critics, bool) or not isinstance(n_critics, (int, np.integer)) or not 1 <= n_critics <= 10:
             raise ValueError(f"n_critics must be an integer from 1 to 10, got {n_critics!r}")
         self.n_critics = int(n_critics)
+        if init_entropy_coef is not None and not (init_entropy_coef > 0 and math.isfinite(init_entropy_coef)):
+            raise ValueError(f"init_entropy_coef must be None or a finite number > 0, got {init_entropy_coef!r}")
+        self.init_entropy_coef = None if init_entropy_coef is None else float(init_entropy_coef)
+        self.learn_entropy_coef = bool(learn_entropy_coef) and self.init_entropy_coef is not None
         self.atom_spacing, self.atom_scale = str(atom_spacing), float(atom_scale)
         self.register_buffer(
             "atoms", make_atoms(self.v_min, self.v_max, self.n_atoms, self.atom_spacing, self.atom_scale), persistent=False
@@ -594,7 +604,15 @@ class MOMPOPolicy(BasePolicy):
         critic_params = list(self.critic_features_extractor.parameters()) + list(self.critic.parameters())
         self.actor.optimizer = self.optimizer_class(actor_params, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self.critic.optimizer = self.optimizer_class(critic_params, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
-        self.dual_optimizer = th.optim.Adam(self.duals.parameters(), lr=self.dual_learning_rate, fused=True)
+        dual_groups: list[dict[str, Any]] = [{"params": list(self.duals.parameters())}]
+        self.log_entropy_coef: nn.Parameter | None = None
+        if self.init_entropy_coef is not None:
+            self.log_entropy_coef = nn.Parameter(
+                th.tensor(math.log(self.init_entropy_coef)), requires_grad=self.learn_entropy_coef
+            )
+            if self.learn_entropy_coef:  # SAC's: the entropy coefficient learns at the policy's rate
+                dual_groups.append({"params": [self.log_entropy_coef], "lr": lr_schedule(1)})
+        self.dual_optimizer = th.optim.Adam(dual_groups, lr=self.dual_learning_rate, fused=True)
 
     def _make_critic(self, features_dim: int, action_dim: int) -> DistributionalCritic | EncodedCritic:
         if self.critic_encoder is None:
@@ -639,6 +657,8 @@ class MOMPOPolicy(BasePolicy):
             critic_encoder=self.critic_encoder,
             squash_actions=self.squash_actions,
             n_critics=self.n_critics,
+            init_entropy_coef=self.init_entropy_coef,
+            learn_entropy_coef=self.learn_entropy_coef,
             features_extractor_class=self.features_extractor_class,
             features_extractor_kwargs=self.features_extractor_kwargs,
             lr_schedule=self._dummy_schedule,  # as SAC's policy: not needed to load the policy alone
@@ -677,6 +697,17 @@ class MOMPOPolicy(BasePolicy):
     def squash(self, samples: th.Tensor) -> th.Tensor:
         """The actions (normalised units) of Gaussian samples: ``tanh`` with ``squash_actions``, else themselves."""
         return th.tanh(samples) if self.squash_actions else samples
+
+    def action_log_prob(self, samples: th.Tensor, mean: th.Tensor, stddev: th.Tensor) -> th.Tensor:
+        """log pi(a|s) [...] of the actions ``squash(samples)`` (normalised units), summed over dimensions.
+
+        The Gaussian's density of ``samples``; with ``squash_actions`` minus the tanh's log-Jacobian
+        ``sum log(1 - tanh(u)^2)``, written stably as ``2 (log 2 - u - softplus(-2u))``.
+        """
+        log_prob = th.distributions.Normal(mean, stddev).log_prob(samples).sum(dim=-1)
+        if self.squash_actions:
+            log_prob = log_prob - (2.0 * (math.log(2.0) - samples - F.softplus(-2.0 * samples))).sum(dim=-1)
+        return log_prob
 
     def teacher_epsilons(self, obs: PyTorchObs) -> th.Tensor:
         """The agent-chosen teacher bounds epsilon_i(o) [B, n_learned_epsilons] of the online policy."""

@@ -60,6 +60,10 @@ class UpdateConfig:
     reparam_weight: float = 0.0  # beta of the pathwise task term (0: the paper's MO-MPO)
     #: (objective index k, value objective) pairs whose pathwise step joins the task's (Q_k / eta_k)
     reparam_objectives: tuple = ()
+    #: the pathwise step's entropy bonus ``-alpha log pi`` (``MOMPO(entropy_coef=...)``); alpha from the policy
+    entropy_bonus: bool = False
+    learn_entropy_coef: bool = False
+    target_entropy: float = 0.0  # SAC's rule: alpha moves so that E[-log pi] tracks this
 
     @property
     def has_learned_bounds(self) -> bool:
@@ -98,8 +102,9 @@ class Losses(NamedTuple):
     temperature_loss: th.Tensor
     epsilon_loss: th.Tensor
     reparam_loss: th.Tensor
+    entropy_coef_loss: th.Tensor  # SAC's loss of the learned entropy coefficient (0 without it)
 
-    def stacked(self) -> th.Tensor:  # [7]
+    def stacked(self) -> th.Tensor:  # [8]
         return th.stack(list(self))
 
 
@@ -192,6 +197,12 @@ def estep(
 
 def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperatures: th.Tensor,
                       config: UpdateConfig) -> th.Tensor:  # fmt: skip
+    """The pathwise step's loss alone (:func:`pathwise_step`'s first output)."""
+    return pathwise_step(policy, next_observations, mean, stddev, temperatures, config)[0]
+
+
+def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperatures: th.Tensor,
+                  config: UpdateConfig) -> tuple[th.Tensor, th.Tensor | None]:  # fmt: skip
     """``-beta * mean_B Q_task(s', mu + sigma * eps) / eta_task``: the pathwise estimate of the task's M-step gradient.
 
     The M-step's weighted likelihood of ``q_task ∝ pi_old exp(Q / eta)`` has, for small steps, the
@@ -206,20 +217,32 @@ def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Ten
     action, e.g. the action penalty) add ``Q_k(s', a) / eta_k`` on the same sample, so each
     objective keeps the relative weight its temperature gives it in the E-step. ``temperatures``
     is the E-step's ``[K]`` (detached here).
+
+    With ``config.entropy_bonus`` the task's value is SAC's soft one, ``Q_task - alpha log pi(a|s')``
+    (alpha = ``exp(policy.log_entropy_coef)``, in reward units, detached here; ``log pi`` of the
+    squashed action with tanh policies, :meth:`MOMPOPolicy.action_log_prob`): the bonus keeps the
+    policy's means off the tanh's flat ends and its stddev from shrinking faster than the critic
+    learns. Returns (loss, the sample's ``log pi`` [B] or None without the bonus).
     """
     with th.no_grad():
         features = policy.extract_features(next_observations, policy.critic_features_extractor)  # [B, F]
-    actions = policy.squash(mean + stddev * th.randn_like(mean))  # [B, D]
+    samples = mean + stddev * th.randn_like(mean)  # [B, D]
+    actions = policy.squash(samples)  # [B, D]
     weights = {name: value.detach() for name, value in policy.critic.named_parameters()}
     with th.autocast(config.device_type, dtype=th.bfloat16, enabled=config.bf16_critic):
         logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
     temperatures = temperatures.detach().reshape(-1)  # [K] (a scalar: the task's alone)
     logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])  # [B, C, R, A]
     q_task = th.softmax(logits[:, :, 0].float(), dim=-1) @ policy.atoms  # [B, C]
-    value = q_task.min(dim=1).values / temperatures[0]  # [B]: the lowest member's Q, as SAC's actor
+    q_task = q_task.min(dim=1).values  # [B]: the lowest member's Q, as SAC's actor
+    log_prob = None
+    if config.entropy_bonus:
+        log_prob = policy.action_log_prob(samples, mean, stddev)  # [B]
+        q_task = q_task - policy.log_entropy_coef.detach().exp() * log_prob
+    value = q_task / temperatures[0]  # [B]
     for index, objective in config.reparam_objectives:
         value = value + objective.q_values(next_observations, actions.unsqueeze(0)).squeeze(0) / temperatures[index]
-    return -config.reparam_weight * value.mean()
+    return -config.reparam_weight * value.mean(), log_prob
 
 
 def update_losses(policy, observations, actions: th.Tensor, next_observations, target: TargetPass,
@@ -227,8 +250,9 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
     """The update's losses and its statistics (no gradient) on one batch, given its :class:`TargetPass`.
 
     Statistics: scalars ``kl_mean``, ``kl_stddev``, ``alpha_mean``, ``alpha_stddev``,
-    ``policy_stddev`` (batch and dimension means) and the vectors of
-    :data:`PER_OBJECTIVE_STATS` ([K]) and :data:`PER_LEARNED_STATS` ([L]).
+    ``policy_stddev`` (batch and dimension means), with the entropy bonus ``entropy`` and
+    ``entropy_coef``, and the vectors of :data:`PER_OBJECTIVE_STATS` ([K]) and
+    :data:`PER_LEARNED_STATS` ([L]).
     """
     # Critic: cross-entropy of the online critic against the projected target.
     critic_features = policy.extract_features(observations, policy.critic_features_extractor)
@@ -250,12 +274,14 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
         target.sampled, e.weights, mean, stddev, target.mean_old, target.stddev_old, alpha_mean, alpha_stddev,
         config.epsilon_mean, config.epsilon_stddev,
     )  # fmt: skip
+    zero = th.zeros((), device=critic_loss.device)
+    reparam_loss, entropy_coef_loss, log_prob = zero, zero, None
     if config.reparam_weight > 0:
-        reparam_loss = reparam_task_loss(policy, next_observations, mean, stddev, e.temperatures, config)
-    else:
-        reparam_loss = th.zeros((), device=critic_loss.device)
+        reparam_loss, log_prob = pathwise_step(policy, next_observations, mean, stddev, e.temperatures, config)
+    if log_prob is not None and config.learn_entropy_coef:  # SAC's: alpha grows when the entropy is below target
+        entropy_coef_loss = -(policy.log_entropy_coef * (log_prob.detach() + config.target_entropy)).mean()
     losses = Losses(critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, e.temperature_loss,
-                    e.epsilon_loss, reparam_loss)  # fmt: skip
+                    e.epsilon_loss, reparam_loss, entropy_coef_loss)  # fmt: skip
     stats = {
         "kl_mean": mstep.kl_mean.detach().mean(),
         "kl_stddev": mstep.kl_stddev.detach().mean(),
@@ -267,6 +293,9 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
         "q_mean": target.q_values.mean(dim=(1, 2)),
         "epsilon": e.learned_bounds,
     }
+    if log_prob is not None:
+        stats["entropy"] = -log_prob.detach().mean()  # of the pathwise sample (normalised, squashed units)
+        stats["entropy_coef"] = policy.log_entropy_coef.detach().exp()
     return losses, stats
 
 
@@ -289,6 +318,7 @@ __all__ = [
     "TargetPass",
     "UpdateConfig",
     "estep",
+    "pathwise_step",
     "reparam_task_loss",
     "stat_names",
     "target_distributions",

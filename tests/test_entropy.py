@@ -1,0 +1,109 @@
+"""``MOMPO(entropy_coef=...)``: SAC's entropy bonus in the pathwise step, alpha fixed or learned."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch as th
+from helpers import small_model
+
+from mompo_sb3 import MOMPO
+from mompo_sb3.update import pathwise_step
+
+SQUASH = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
+
+
+def entropy_model(**kwargs):
+    options = dict(seed=0, policy_kwargs=SQUASH, action_penalty_epsilon=None, reparam_weight=1.0, entropy_coef="auto")
+    return small_model(**{**options, **kwargs})
+
+
+def test_off_by_default():
+    model = small_model(seed=0)
+    assert model.policy.log_entropy_coef is None and len(model.policy.dual_optimizer.param_groups) == 1
+    assert not model._update_config().entropy_bonus
+
+
+@pytest.mark.parametrize("squash", [True, False])
+def test_action_log_prob_is_the_density_of_the_action(squash):
+    model = entropy_model(policy_kwargs={**SQUASH, "squash_actions": squash})
+    gen = th.Generator().manual_seed(0)
+    mean, stddev = th.randn(64, 1, generator=gen) * 2, th.rand(64, 1, generator=gen) + 0.1
+    samples = mean + stddev * th.randn(64, 1, generator=gen)
+    base = th.distributions.Normal(mean, stddev)
+    if squash:
+        reference = th.distributions.TransformedDistribution(base, [th.distributions.TanhTransform()])
+        expected = reference.log_prob(th.tanh(samples)).sum(-1)
+        # the tanh's flat ends lose float32 precision in the reference (it inverts tanh); compare inside them
+        inside = th.tanh(samples).abs().squeeze(-1) < 0.999
+    else:
+        expected, inside = base.log_prob(samples).sum(-1), th.ones(64, dtype=th.bool)
+    got = model.policy.action_log_prob(samples, mean, stddev)
+    th.testing.assert_close(got[inside], expected[inside], rtol=1e-4, atol=1e-4)
+    assert th.isfinite(model.policy.action_log_prob(th.full((4, 1), 40.0), th.zeros(4, 1), th.ones(4, 1))).all()
+
+
+def test_the_bonus_pulls_saturated_means_in_and_widens_the_stddev():
+    model = entropy_model(entropy_coef=1e3)  # the bonus dominates the task's Q
+    model.learn(60)  # buffer and networks in place
+    policy, config = model.policy, model._update_config()
+    obs = model.replay_buffer.sample(16).next_observations
+    mean = th.full((16, 1), 3.0, requires_grad=True)  # tanh(3) ~ 0.995: near the bound
+    stddev = th.full((16, 1), 0.3, requires_grad=True)
+    th.manual_seed(0)
+    loss, log_prob = pathwise_step(policy, obs, mean, stddev, th.ones(1), config)
+    assert log_prob is not None and log_prob.shape == (16,)
+    grad_mean, grad_stddev = th.autograd.grad(loss, (mean, stddev))
+    assert (grad_mean > 0).all()  # descending the loss moves the mean back towards 0
+    assert (grad_stddev < 0).all()  # and widens the Gaussian
+
+
+def test_fixed_coefficient_stays_and_is_logged():
+    model = entropy_model(entropy_coef=0.2)
+    assert not model.policy.log_entropy_coef.requires_grad
+    assert len(model.policy.dual_optimizer.param_groups) == 1
+    model.learn(120)
+    assert model.policy.log_entropy_coef.exp().item() == pytest.approx(0.2)
+    assert model.logger.name_to_value["train/entropy_coef"] == pytest.approx(0.2)
+    assert math.isfinite(model.logger.name_to_value["train/entropy"])
+
+
+@pytest.mark.parametrize(("target", "direction"), [(50.0, 1), (-50.0, -1)])
+def test_learned_coefficient_moves_towards_the_target_entropy(target, direction):
+    model = entropy_model(entropy_coef="auto_0.5", target_entropy=target, learning_rate=1e-2)
+    assert model._entropy_setting() == (0.5, True, target)
+    model.learn(150)  # 100 updates: the entropy of a 1-D tanh Gaussian is below 50 and above -50
+    change = model.policy.log_entropy_coef.item() - math.log(0.5)
+    assert direction * change > 0.5  # SAC's rule: alpha rises while the entropy is below the target, falls above it
+
+
+def test_auto_target_is_minus_the_action_dimension():
+    model = entropy_model(env="MountainCarContinuous-v0")
+    assert model._entropy_setting() == (1.0, True, -1.0)
+
+
+def test_save_load_round_trip(tmp_path):
+    model = entropy_model(entropy_coef="auto_0.3")
+    model.learn(120)
+    model.save(tmp_path / "m")
+    loaded = MOMPO.load(tmp_path / "m", device="cpu")
+    assert loaded.policy.learn_entropy_coef
+    assert loaded.policy.log_entropy_coef.item() == model.policy.log_entropy_coef.item()
+    state, loaded_state = model.policy.dual_optimizer.state_dict(), loaded.policy.dual_optimizer.state_dict()
+    assert len(loaded_state["param_groups"]) == 2
+    th.testing.assert_close(loaded_state["state"][len(state["state"]) - 1]["exp_avg"],
+                            state["state"][len(state["state"]) - 1]["exp_avg"])  # fmt: skip
+
+
+@pytest.mark.parametrize("value", ["autox", "auto_-1", "auto_x", -1.0, float("nan"), True, [1.0]])
+def test_bad_coefficients_are_named(value):
+    with pytest.raises(ValueError, match=r"entropy_coef must be None, a finite number >= 0, 'auto'"):
+        entropy_model(entropy_coef=value)
+
+
+def test_needs_the_pathwise_step_and_a_valid_target():
+    with pytest.raises(ValueError, match=r"entropy_coef='auto' acts through the pathwise step: it needs reparam_weight > 0"):
+        entropy_model(reparam_weight=0.0)
+    with pytest.raises(ValueError, match=r"target_entropy must be 'auto' \(-dim\(A\) = -1\) or a finite number, got 'x'"):
+        entropy_model(target_entropy="x")
