@@ -115,7 +115,8 @@ def slim_teacher_zip(path: Path) -> None:
 def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) -> tuple[float, float]:
     """(mean task Q, mean Monte Carlo discounted return) over the first half of one stochastic episode.
 
-    Q(s_t, a_t) with a_t the action taken (the policy's own sample); the return-to-go is
+    Q(s_t, a_t) with a_t the action taken (the policy's own sample; with several critics the
+    lowest member's, as the target and the E-step use); the return-to-go is
     truncated at the episode's end, so only the first ``horizon_fraction`` of the states are
     used (gamma^250 = 0.08 of the tail is lost at gamma 0.99, 500 agent steps).
     """
@@ -138,8 +139,9 @@ def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) ->
         obs_t = th.as_tensor(np.asarray(observations[:keep]), dtype=th.float32)
         act_t = th.as_tensor(policy.scale_action(np.asarray(actions[:keep])), dtype=th.float32)
         features = policy.extract_features(obs_t, policy.critic_features_extractor)
-        probs = th.softmax(model.critic(features, act_t).float(), dim=-1)[:, 0]  # the task head
-        q = probs @ policy.atoms
+        logits = model.critic(features, act_t).float()  # [B, C * R, A] (C critics, member-major)
+        logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])[:, :, 0]  # [B, C, A]: task heads
+        q = (th.softmax(logits, dim=-1) @ policy.atoms).min(dim=1).values  # the lowest member, as the target uses
     return float(q.mean()), float(returns[:keep].mean())
 
 

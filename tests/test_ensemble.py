@@ -3,6 +3,7 @@ the E-step and the pathwise step (clipped double Q)."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch as th
 from helpers import same_params, small_model
@@ -113,3 +114,34 @@ def test_save_load_and_teacher(twin, tmp_path):
     teacher = Teacher.load(tmp_path / "m.zip")
     obs = th.randn(4, 3)
     th.testing.assert_close(teacher.distribution(obs)[0], twin.policy.distribution(obs)[0])
+
+
+def test_teacher_training_critic_check_reads_the_lowest_member(twin):
+    import gymnasium as gym
+
+    from mompo_teachers.train import critic_check
+
+    env = gym.make("Pendulum-v1")
+    th.manual_seed(3)
+    q, mc_return = critic_check(twin, env, seed=5)
+    # the same stochastic episode again, by hand: the first half of its (state, action) pairs
+    th.manual_seed(3)
+    obs, _ = env.reset(seed=5)
+    observations, actions, done = [], [], False
+    while not done:
+        action, _ = twin.predict(obs, deterministic=False)
+        observations.append(obs)
+        actions.append(action)
+        obs, _, terminated, truncated, _ = env.step(action)
+        done = terminated or truncated
+    keep = len(observations) // 2
+    policy = twin.policy
+    obs_t = th.as_tensor(np.asarray(observations[:keep]), dtype=th.float32)
+    act_t = th.as_tensor(policy.scale_action(np.asarray(actions[:keep])), dtype=th.float32)
+    with th.no_grad():
+        features = policy.extract_features(obs_t, policy.critic_features_extractor)
+        logits = twin.critic(features, act_t).float().view(keep, 2, -1, policy.n_atoms)[:, :, 0]
+        per_member = th.softmax(logits, dim=-1) @ policy.atoms  # [B, 2]
+    assert q == pytest.approx(per_member.min(dim=1).values.mean().item(), rel=1e-5, abs=1e-5)
+    assert q < per_member.mean(dim=0).max().item()  # not the higher member's alone
+    assert mc_return < 0  # Pendulum's rewards are negative

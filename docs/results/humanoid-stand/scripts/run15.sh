@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Run 15: run 11's recipe (tanh policy, pathwise step beta 1, no action penalty) plus SAC's entropy bonus in the
 # pathwise step, alpha learned as SAC learns it (entropy_coef="auto": initial 1, target entropy -21), from scratch.
+# 1 thread (2 threads measured slower here: 70 vs ~95-137 control steps/s); run 16 beside it on the other core.
 cd /work/main && source .venv/bin/activate && export MUJOCO_GL=egl
 nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set learning_rate=3e-4 --set n_steps=3 \
     --set action_penalty_epsilon=null --set epsilon_mean=0.05 --set reparam_weight=1.0 --set 'entropy_coef="auto"' \
-    --set 'policy_kwargs={"squash_actions":true}' --steps 1000000 --threads 2 --eval-freq 50000 \
+    --set 'policy_kwargs={"squash_actions":true}' --steps 1000000 --threads 1 --eval-freq 50000 \
     --checkpoint-freq 100000 --slim --out runs/zoo15 --run-name humanoid-stand-s0-run15-tanh-entropy > runs/stand-run15.log 2>&1 &
