@@ -107,3 +107,22 @@ def test_needs_the_pathwise_step_and_a_valid_target():
         entropy_model(reparam_weight=0.0)
     with pytest.raises(ValueError, match=r"target_entropy must be 'auto' \(-dim\(A\) = -1\) or a finite number, got 'x'"):
         entropy_model(target_entropy="x")
+
+
+@pytest.mark.slow
+def test_tanh_policy_with_the_learned_bonus_learns_pendulum():
+    """CI-sized learning check of the humanoid run-15 recipe's policy side (tanh, pathwise step beta 1,
+    learned entropy bonus) on Pendulum-v1: >= -300 after 6k steps (-221 measured at seed 0, 1 thread)."""
+    import gymnasium as gym
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    th.set_num_threads(2)
+    model = MOMPO(
+        "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
+        v_min=-1500.0, v_max=0.0, learning_rate=3e-4, reparam_weight=1.0, action_penalty_epsilon=None,
+        entropy_coef="auto", policy_kwargs=dict(squash_actions=True, net_arch=dict(pi=[64, 64], qf=[128, 128])),
+    )  # fmt: skip
+    model.learn(6000)
+    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
+    assert mean_return >= -300, mean_return
+    assert model.logger.name_to_value["train/entropy_coef"] < 1.0  # alpha came down from its initial 1

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Run 15: run 11's recipe (tanh policy, pathwise step beta 1, no action penalty) plus SAC's entropy bonus in the
 # pathwise step, alpha learned as SAC learns it (entropy_coef="auto": initial 1, target entropy -21), from scratch.
-# 1 thread (2 threads measured slower here: 70 vs ~95-137 control steps/s); run 16 beside it on the other core.
+# 1 thread (2 threads measured slower here: 70 vs ~95-137 control steps/s) (it ran 57 control steps/s with a second 1-thread run beside it, which was stopped at 20k).
 cd /work/main && source .venv/bin/activate && export MUJOCO_GL=egl
 nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set learning_rate=3e-4 --set n_steps=3 \
     --set action_penalty_epsilon=null --set epsilon_mean=0.05 --set reparam_weight=1.0 --set 'entropy_coef="auto"' \
