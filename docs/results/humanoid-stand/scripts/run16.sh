@@ -9,3 +9,4 @@ nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set 
     --set action_penalty_epsilon=null --set epsilon_mean=0.05 --set reparam_weight=1.0 --set 'entropy_coef="auto"' \
     --set epsilon=0.01 --set 'policy_kwargs={"squash_actions":true}' --steps 1000000 --threads 1 --eval-freq 50000 \
     --checkpoint-freq 100000 --slim --out runs/zoo16 --run-name humanoid-stand-s0-run16-tanh-entropy-eps0.01 > runs/stand-run16.log 2>&1 &
+# Stopped at 100k control steps (7.41 +- 2.16) to give its core to run 17 (scripts/run17.sh).
