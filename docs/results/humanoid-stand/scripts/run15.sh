@@ -8,3 +8,4 @@ nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set 
     --set action_penalty_epsilon=null --set epsilon_mean=0.05 --set reparam_weight=1.0 --set 'entropy_coef="auto"' \
     --set 'policy_kwargs={"squash_actions":true}' --steps 1000000 --threads 1 --eval-freq 50000 \
     --checkpoint-freq 100000 --slim --out runs/zoo15 --run-name humanoid-stand-s0-run15-tanh-entropy > runs/stand-run15.log 2>&1 &
+# Stopped at 400k control steps (5.90 +- 2.69; SAC at the same budget: 37.0) to give its core to run 18.
