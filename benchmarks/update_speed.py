@@ -138,6 +138,10 @@ def main() -> None:
         "small-budget-reparam": dict(reparam_weight=1.0),
         # run 11/12's levers: a tanh-squashed policy with the pathwise term, no action penalty
         "small-budget-tanh": dict(reparam_weight=1.0, action_penalty_epsilon=None, policy_kwargs={"squash_actions": True}),
+        # run 15's: the tanh policy and the pathwise term with the learned entropy bonus
+        "small-budget-tanh-entropy": dict(
+            reparam_weight=1.0, action_penalty_epsilon=None, entropy_coef="auto", policy_kwargs={"squash_actions": True}
+        ),  # fmt: skip
         "small-budget-lean-b128": dict(n_action_samples=10, batch_size=128, policy_kwargs=lean_encoder),
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
