@@ -563,7 +563,10 @@ class MOMPO(OffPolicyAlgorithm):
         with th.no_grad():
             for parameter in policy.duals.parameters():
                 parameter.clamp_(min=DUAL_PARAMETER_FLOOR)
-        return {**dict(zip(update.Losses._fields, stacked, strict=True)), **stats}
+        named = dict(zip(update.Losses._fields, stacked, strict=True))
+        if not self._update_functions().config.learn_entropy_coef:  # logged only where alpha is learned
+            del named["entropy_coef_loss"]
+        return {**named, **stats}
 
     _CHECK_NAMES = (*update.Losses._fields, "policy gradient norm", "critic gradient norm")
 

@@ -67,6 +67,7 @@ def test_fixed_coefficient_stays_and_is_logged():
     assert model.policy.log_entropy_coef.exp().item() == pytest.approx(0.2)
     assert model.logger.name_to_value["train/entropy_coef"] == pytest.approx(0.2)
     assert math.isfinite(model.logger.name_to_value["train/entropy"])
+    assert "train/entropy_coef_loss" not in model.logger.name_to_value  # only where alpha is learned
 
 
 @pytest.mark.parametrize(("target", "direction"), [(50.0, 1), (-50.0, -1)])
@@ -76,6 +77,7 @@ def test_learned_coefficient_moves_towards_the_target_entropy(target, direction)
     model.learn(150)  # 100 updates: the entropy of a 1-D tanh Gaussian is below 50 and above -50
     change = model.policy.log_entropy_coef.item() - math.log(0.5)
     assert direction * change > 0.5  # SAC's rule: alpha rises while the entropy is below the target, falls above it
+    assert math.isfinite(model.logger.name_to_value["train/entropy_coef_loss"])
 
 
 def test_auto_target_is_minus_the_action_dimension():
