@@ -118,6 +118,12 @@ class MOMPO(OffPolicyAlgorithm):
         value 1 or ``<init>``, at ``learning_rate``) so that the entropy tracks ``target_entropy``.
         Logged as ``train/entropy`` and ``train/entropy_coef``.
     :param target_entropy: the learned alpha's target, ``"auto"`` (SAC's ``-dim(A)``) or a float.
+    :param soft_target: with ``entropy_coef`` set, the task critic also learns SAC's soft value: its
+        bootstrap gains ``gamma^n * alpha * H(s')`` (``H`` the target policy's entropy at s', estimated
+        from the N samples), so the E-step and the pathwise step see a value that includes the future
+        entropy, as SAC's critic does. Default False (the bonus in the pathwise step only). The soft
+        values can fall below ``v_min`` where the entropy is negative and the rewards small: widen the
+        support if so.
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
@@ -195,6 +201,7 @@ class MOMPO(OffPolicyAlgorithm):
         reparam_value_objectives: bool = False,
         entropy_coef: float | str | None = None,
         target_entropy: float | str = "auto",
+        soft_target: bool = False,
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
         v_min: float = -150.0,
@@ -248,6 +255,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.reparam_value_objectives = bool(reparam_value_objectives)
         self.entropy_coef = entropy_coef
         self.target_entropy = target_entropy
+        self.soft_target = soft_target
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
@@ -312,7 +320,12 @@ class MOMPO(OffPolicyAlgorithm):
         if self.reparam_value_objectives and self.reparam_weight == 0:
             raise ValueError("reparam_value_objectives=True has no effect without reparam_weight > 0 "
                              f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
-        self._entropy_setting()  # raises on a bad entropy_coef / target_entropy
+        entropy_init = self._entropy_setting()[0]  # raises on a bad entropy_coef / target_entropy
+        if not isinstance(self.soft_target, bool):
+            raise ValueError(f"soft_target must be True or False, got {self.soft_target!r}")
+        if self.soft_target and entropy_init is None:
+            raise ValueError("soft_target=True puts the entropy bonus into the critic's target: it needs entropy_coef set "
+                             "(a float >= 0, 'auto' or 'auto_<init>'), got entropy_coef=None")  # fmt: skip
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
@@ -502,6 +515,7 @@ class MOMPO(OffPolicyAlgorithm):
             entropy_bonus=entropy[0] is not None,
             learn_entropy_coef=entropy[1],
             target_entropy=entropy[2],
+            soft_target=bool(getattr(self, "soft_target", False)),  # zips saved before the option lack it
         )
 
     def _reparam_objectives(self) -> tuple[tuple[int, ValueObjective], ...]:
@@ -518,7 +532,9 @@ class MOMPO(OffPolicyAlgorithm):
             critic_samples = self._low_precision_critic() if self.bf16_target else self.critic_target.forward_samples
 
             def distributions(next_observations, rewards, discounts, noise) -> update.TargetPass:
-                return update.target_distributions(policy, critic_samples, next_observations, rewards, discounts, noise)
+                return update.target_distributions(
+                    policy, critic_samples, next_observations, rewards, discounts, noise, soft_target=config.soft_target
+                )
 
             def losses(observations, actions, next_observations, target):
                 return update.update_losses(policy, observations, actions, next_observations, target, config)

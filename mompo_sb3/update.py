@@ -64,6 +64,7 @@ class UpdateConfig:
     entropy_bonus: bool = False
     learn_entropy_coef: bool = False
     target_entropy: float = 0.0  # SAC's rule: alpha moves so that E[-log pi] tracks this
+    soft_target: bool = False  # the task critic learns the soft value (the entropy bonus in its target)
 
     @property
     def has_learned_bounds(self) -> bool:
@@ -115,6 +116,7 @@ def target_distributions(
     rewards: th.Tensor,  # [B, R] n-step returns of the reward objectives
     discounts: th.Tensor,  # [B] gamma^n * (1 - done)
     noise: th.Tensor,  # [N, B, D] standard normal
+    soft_target: bool = False,
 ) -> TargetPass:
     """The target policy's samples at s', and the target critic's Q on them and projected target.
 
@@ -122,6 +124,11 @@ def target_distributions(
     target critic (fp32, or its bf16 form). One set of N samples serves both the bootstrap
     (the mixture of the critic's distributions over the samples) and the E-step, as acme does.
     ``q_values`` holds the R reward objectives only; :func:`target_pass` adds the others.
+
+    ``soft_target`` (``MOMPO(soft_target=True)``, with the entropy bonus): the task's target is SAC's
+    soft one, ``r + gamma^n (Z(s', a') - alpha log pi_old(a'|s'))``, with the bonus taken as its mean over
+    the N samples, ``alpha * H(s')``, ``H = -mean_N log pi_old``: the bootstrap mixture shifted by it
+    (the same mean as SAC's per-sample backup; alpha the current one, detached).
     """
     atoms = policy.atoms  # [A]
     mean_old, stddev_old = policy.distribution(next_observations, target=True)  # [B, D]
@@ -137,6 +144,10 @@ def target_distributions(
         probs = probs.gather(2, lowest.unsqueeze(-1).expand(-1, -1, -1, -1, probs.shape[-1])).squeeze(2)  # [N, B, R, A]
     q_reward = (probs @ atoms).permute(2, 0, 1)  # [R, N, B]
     bootstrap = probs.mean(dim=0)  # [B, R, A]: the mixture over the N samples
+    if soft_target:  # the task's reward column gains gamma^n * alpha * H(s'), H estimated from the N samples
+        entropy = -policy.action_log_prob(sampled, mean_old, stddev_old).mean(dim=0)  # [B]
+        bonus = discounts * policy.log_entropy_coef.detach().exp() * entropy  # [B]
+        rewards = th.cat([rewards[:, :1] + bonus.unsqueeze(-1), rewards[:, 1:]], dim=1)
     target_probs = categorical_l2_project(
         bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms, uniform=policy.atom_spacing == "linear"
     )

@@ -111,6 +111,61 @@ def test_needs_the_pathwise_step_and_a_valid_target():
         entropy_model(target_entropy="x")
 
 
+def soft_and_hard_targets(model, data):
+    """The projected target of one batch with and without ``soft_target`` (same noise, fp32 critic)."""
+    out = {}
+    for soft in (False, True):
+        model.soft_target = soft
+        model._update = None
+        th.manual_seed(0)
+        out[soft] = model._target_pass(data)
+    return out[False], out[True]
+
+
+def test_soft_target_shifts_the_task_bootstrap_by_the_discounted_entropy():
+    # a support wide enough that neither target is clipped at its ends: the shift is then exact in the mean
+    model = entropy_model(entropy_coef=0.5, v_min=-200.0, v_max=200.0, n_atoms=401, gamma=0.9)
+    model.learn(80)
+    data = model.replay_buffer.sample(32)
+    hard, soft = soft_and_hard_targets(model, data)
+    policy, atoms = model.policy, model.policy.atoms
+    th.testing.assert_close(soft.q_values, hard.q_values)  # the E-step's Q is the critic's, unchanged
+    entropy = -policy.action_log_prob(hard.sampled, hard.mean_old, hard.stddev_old).mean(dim=0)  # [B]
+    gamma_n = data.discounts if data.discounts is not None else 0.9  # the n-step buffer's gamma^n
+    discounts = (gamma_n * (1.0 - data.dones)).squeeze(-1)
+    shift = (soft.target_probs[:, 0] @ atoms) - (hard.target_probs[:, 0] @ atoms)
+    th.testing.assert_close(shift, discounts * 0.5 * entropy, rtol=1e-3, atol=1e-3)
+    assert shift.abs().max() > 0.1  # a shift this test can see
+    assert th.equal(soft.target_probs[:, 1:], hard.target_probs[:, 1:])  # other objectives keep their targets
+
+
+def test_soft_target_with_zero_alpha_is_the_plain_target():
+    model = entropy_model(entropy_coef=0.0)
+    model.learn(80)
+    hard, soft = soft_and_hard_targets(model, model.replay_buffer.sample(16))
+    th.testing.assert_close(soft.target_probs, hard.target_probs)
+
+
+def test_soft_target_learns_and_survives_save_load(tmp_path):
+    model = entropy_model(soft_target=True)
+    model.learn(120)
+    assert model._update_config().soft_target
+    model.save(tmp_path / "soft.zip")
+    loaded = MOMPO.load(tmp_path / "soft.zip")
+    assert loaded.soft_target and loaded._update_config().soft_target
+
+
+@pytest.mark.parametrize("value", [1, "yes", None])
+def test_bad_soft_target_is_named(value):
+    with pytest.raises(ValueError, match=f"soft_target must be True or False, got {value!r}"):
+        entropy_model(soft_target=value)
+
+
+def test_soft_target_needs_the_bonus():
+    with pytest.raises(ValueError, match="soft_target=True .* needs entropy_coef set"):
+        small_model(seed=0, reparam_weight=1.0, soft_target=True)
+
+
 @pytest.mark.slow
 def test_tanh_policy_with_the_learned_bonus_learns_pendulum():
     """CI-sized learning check of the humanoid run-15 recipe's policy side (tanh, pathwise step beta 1,
