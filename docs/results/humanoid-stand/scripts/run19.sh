@@ -12,3 +12,4 @@ nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set 
     --set 'policy_kwargs={"squash_actions":true,"n_critics":2,"normalize_observations":false,"critic_encoder":null,"net_arch":{"pi":[256,256],"qf":[256,256]}}' \
     --steps 500000 --threads 1 --eval-freq 50000 --checkpoint-freq 100000 --slim --out runs/zoo19 \
     --run-name humanoid-stand-s0-run19-sac-inside-mompo > runs/stand-run19.log 2>&1 &
+# Stopped at 200k control steps (critic over-estimating: Q 1.735 against a Monte Carlo return of 0.137; 74% of pre-tanh means past +-1) to give its core to run 21.
