@@ -13,3 +13,8 @@ nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set 
     --set 'policy_kwargs={"squash_actions":true,"n_critics":2,"normalize_observations":false,"critic_encoder":null,"net_arch":{"pi":[256,256],"qf":[256,256]}}' \
     --steps 500000 --threads 1 --eval-freq 50000 --checkpoint-freq 100000 --slim --out runs/zoo20 \
     --run-name humanoid-stand-s0-run20-sac-inside-mompo-soft-target > runs/stand-run20.log 2>&1 &
+# 500k control steps reached (10.54 +- 5.65). Continued from its last checkpoint (the model alone: presets do not save
+# the replay buffer, so the buffer is refilled for 5,000 agent steps first) to the end of the session:
+nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --steps 1000000 --threads 1 --eval-freq 50000 \
+    --checkpoint-freq 100000 --slim --out runs/zoo20 --run-name humanoid-stand-s0-run20-sac-inside-mompo-soft-target \
+    --resume > runs/stand-run20-resumed.log 2>&1 &
