@@ -18,3 +18,4 @@ nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set 
 nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --steps 1000000 --threads 1 --eval-freq 50000 \
     --checkpoint-freq 100000 --slim --out runs/zoo20 --run-name humanoid-stand-s0-run20-sac-inside-mompo-soft-target \
     --resume > runs/stand-run20-resumed.log 2>&1 &
+# Stopped at ~660k control steps (8.37 at 650k; 157.5k updates, 7,447 s of training in all) for the session's final test run.
