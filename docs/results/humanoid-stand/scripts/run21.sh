@@ -15,4 +15,4 @@ nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --set 
     --set 'policy_kwargs={"squash_actions":true,"n_critics":2,"normalize_observations":false,"critic_encoder":null,"net_arch":{"pi":[256,256],"qf":[256,256]}}' \
     --steps 1000000 --threads 1 --eval-freq 50000 --checkpoint-freq 100000 --slim --out runs/zoo21 \
     --run-name humanoid-stand-s0-run21-soft-target-alpha1e-3-beta3 > runs/stand-run21.log 2>&1 &
-# Stopped at ~40k control steps (15k updates): the task critic's mean target Q 10.1 by 14.5k updates against at most ~2.5 for these rewards and bonus (over-estimation from the start: with alpha 1e-3 the pathwise step exploits the fresh critic at once); core given to run 22.
+# Stopped at ~70k control steps (15k updates): the task critic's mean target Q 10.1 by 14.5k updates against at most ~2.5 for these rewards and bonus (over-estimation from the start: with alpha 1e-3 the pathwise step exploits the fresh critic at once); core given to run 22.
