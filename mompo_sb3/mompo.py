@@ -46,6 +46,8 @@ class UpdateFunctions(NamedTuple):
     losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]  # (obs, actions, next_obs, target)
     eager_distributions: Callable[..., update.TargetPass]
     eager_losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]
+    #: (index into ``Losses``, name) of the losses logged: all but ``entropy_coef_loss`` where alpha is not learned
+    logged_losses: tuple[tuple[int, str], ...] = ()
 
 
 class NonFiniteError(FloatingPointError):
@@ -124,6 +126,11 @@ class MOMPO(OffPolicyAlgorithm):
         entropy, as SAC's critic does. Default False (the bonus in the pathwise step only). The soft
         values can fall below ``v_min`` where the entropy is negative and the rewards small: widen the
         support if so.
+    :param task_fit: ``True`` (default, the paper's): the task's improved distribution ``q_task`` joins
+        the M-step's weighted fit. ``False`` (with ``reparam_weight`` > 0): it does not; the task's
+        policy step is the pathwise one alone, in reward units, ``-beta * E[Q_task - alpha log pi]``
+        (SAC's actor loss), while the other objectives (teachers) keep their weighted fit and every
+        trust region stays. The task's temperature still learns (and is logged).
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
@@ -202,6 +209,7 @@ class MOMPO(OffPolicyAlgorithm):
         entropy_coef: float | str | None = None,
         target_entropy: float | str = "auto",
         soft_target: bool = False,
+        task_fit: bool = True,
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
         v_min: float = -150.0,
@@ -256,6 +264,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.entropy_coef = entropy_coef
         self.target_entropy = target_entropy
         self.soft_target = soft_target
+        self.task_fit = task_fit
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
@@ -326,6 +335,11 @@ class MOMPO(OffPolicyAlgorithm):
         if self.soft_target and entropy_init is None:
             raise ValueError("soft_target=True puts the entropy bonus into the critic's target: it needs entropy_coef set "
                              "(a float >= 0, 'auto' or 'auto_<init>'), got entropy_coef=None")  # fmt: skip
+        if not isinstance(self.task_fit, bool):
+            raise ValueError(f"task_fit must be True or False, got {self.task_fit!r}")
+        if not self.task_fit and self.reparam_weight == 0:
+            raise ValueError("task_fit=False leaves the task's policy step to the pathwise one: it needs reparam_weight > 0 "
+                             f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
@@ -516,6 +530,7 @@ class MOMPO(OffPolicyAlgorithm):
             learn_entropy_coef=entropy[1],
             target_entropy=entropy[2],
             soft_target=bool(getattr(self, "soft_target", False)),  # zips saved before the option lack it
+            task_fit=bool(getattr(self, "task_fit", True)),  # zips saved before the option lack it
         )
 
     def _reparam_objectives(self) -> tuple[tuple[int, ValueObjective], ...]:
@@ -546,8 +561,10 @@ class MOMPO(OffPolicyAlgorithm):
                     warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
                 else:
                     compiled_losses = runtime.CompiledOrEager(losses, "the update")
+            logged = tuple((i, name) for i, name in enumerate(update.Losses._fields)
+                           if name != "entropy_coef_loss" or config.learn_entropy_coef)  # fmt: skip
             self._update = UpdateFunctions(config, compiled_distributions or distributions, compiled_losses or losses,
-                                           distributions, losses)  # fmt: skip
+                                           distributions, losses, logged)  # fmt: skip
         return self._update
 
     def _target_pass(self, data: ReplayBufferSamples) -> update.TargetPass:
@@ -579,9 +596,7 @@ class MOMPO(OffPolicyAlgorithm):
         with th.no_grad():
             for parameter in policy.duals.parameters():
                 parameter.clamp_(min=DUAL_PARAMETER_FLOOR)
-        named = dict(zip(update.Losses._fields, stacked, strict=True))
-        if not self._update_functions().config.learn_entropy_coef:  # logged only where alpha is learned
-            del named["entropy_coef_loss"]
+        named = {name: stacked[i] for i, name in self._update_functions().logged_losses}
         return {**named, **stats}
 
     _CHECK_NAMES = (*update.Losses._fields, "policy gradient norm", "critic gradient norm")

@@ -27,6 +27,10 @@ DEFAULT_POLICY_ARCH = (256, 256, 256)
 DEFAULT_CRITIC_ARCH = (512, 512, 256)
 
 
+#: What ``MOMPOPolicy(critic_type=...)`` accepts.
+CRITIC_TYPES = ("categorical", "scalar")
+
+
 def check_critic_and_duals(v_min: float, v_max: float, n_atoms: int, init_temperature: float) -> None:
     """The critic support and the initial temperature, validated in one place (MOMPO and its policy)."""
     if not (v_min < v_max):
@@ -448,6 +452,10 @@ class MOMPOPolicy(BasePolicy):
         :class:`CriticEnsemble`), each trained on the same target; the target and the E-step use,
         per sample, the lowest member Q (clipped double Q, as SAC and TD3 against over-estimation),
         and so does the pathwise step. Each member costs a whole critic.
+    :param critic_type: ``"categorical"`` (default, the paper's): a distribution over ``n_atoms``
+        atoms per reward objective, learned by cross-entropy against the projected target.
+        ``"scalar"``: one output per reward objective, Q itself, learned by squared error against
+        the n-step target (as SAC's and TD3's critics); ``n_atoms``, ``v_min``, ``v_max`` then go unused.
     :param squash_actions: ``False`` (default, the paper's): actions are the Gaussian's samples,
         clipped to the bounds by the env and the critic. ``True``: actions are ``tanh`` of them (as
         SAC's), so a mean past a bound still gives distinct actions. The Gaussian, its trust regions
@@ -500,6 +508,7 @@ class MOMPOPolicy(BasePolicy):
         critic_encoder: dict[str, int] | None = None,
         squash_actions: bool = False,
         n_critics: int = 1,
+        critic_type: str = "categorical",
         init_entropy_coef: float | None = None,
         learn_entropy_coef: bool = False,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
@@ -562,6 +571,9 @@ class MOMPOPolicy(BasePolicy):
         if isinstance(n_critics, bool) or not isinstance(n_critics, (int, np.integer)) or not 1 <= n_critics <= 10:
             raise ValueError(f"n_critics must be an integer from 1 to 10, got {n_critics!r}")
         self.n_critics = int(n_critics)
+        if critic_type not in CRITIC_TYPES:
+            raise ValueError(f"critic_type must be one of {CRITIC_TYPES}, got {critic_type!r}")
+        self.critic_type = str(critic_type)
         if init_entropy_coef is not None and not (init_entropy_coef > 0 and math.isfinite(init_entropy_coef)):
             raise ValueError(f"init_entropy_coef must be None or a finite number > 0, got {init_entropy_coef!r}")
         self.init_entropy_coef = None if init_entropy_coef is None else float(init_entropy_coef)
@@ -614,7 +626,23 @@ class MOMPOPolicy(BasePolicy):
                 dual_groups.append({"params": [self.log_entropy_coef], "lr": lr_schedule(1)})
         self.dual_optimizer = th.optim.Adam(dual_groups, lr=self.dual_learning_rate, fused=True)
 
+    @property
+    def scalar_critic(self) -> bool:
+        return self.critic_type == "scalar"
+
+    def critic_values(self, output: th.Tensor) -> th.Tensor:
+        """The critic's Q from its output ``[..., H, A]``: the mean over the atoms (categorical), or
+        the single output itself (``critic_type="scalar"``, where A = 1). Returns [..., H] in fp32."""
+        if self.scalar_critic:
+            return output[..., 0].float()
+        return th.softmax(output.float(), dim=-1) @ self.atoms
+
     def _make_critic(self, features_dim: int, action_dim: int) -> DistributionalCritic | EncodedCritic:
+        if self.scalar_critic:  # one output per head: Q itself, starting near 0
+            if self.critic_encoder is None:
+                return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, 1)
+            return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, 1,
+                                 initial_atom=None, **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
         if self.critic_encoder is None:
             # symlog atoms (not the paper's) start, as the encoded critic always does, with the mass near 0
             initial = int(self.atoms.abs().argmin()) if self.atom_spacing == "symlog" else None
@@ -657,6 +685,7 @@ class MOMPOPolicy(BasePolicy):
             critic_encoder=self.critic_encoder,
             squash_actions=self.squash_actions,
             n_critics=self.n_critics,
+            critic_type=self.critic_type,
             init_entropy_coef=self.init_entropy_coef,
             learn_entropy_coef=self.learn_entropy_coef,
             features_extractor_class=self.features_extractor_class,

@@ -65,6 +65,8 @@ class UpdateConfig:
     learn_entropy_coef: bool = False
     target_entropy: float = 0.0  # SAC's rule: alpha moves so that E[-log pi] tracks this
     soft_target: bool = False  # the task critic learns the soft value (the entropy bonus in its target)
+    #: the task's improved distribution joins the M-step's weighted fit (False: its step is the pathwise one alone)
+    task_fit: bool = True
 
     @property
     def has_learned_bounds(self) -> bool:
@@ -77,7 +79,7 @@ class TargetPass(NamedTuple):
     sampled: th.Tensor  # [N, B, D] samples of the target policy's Gaussian at s' (normalised units)
     mean_old: th.Tensor  # [B, D] target policy at s'
     stddev_old: th.Tensor  # [B, D]
-    target_probs: th.Tensor  # [B, R, A] projected n-step target of each critic head
+    target_probs: th.Tensor  # [B, R, A] projected n-step target of each critic head ([B, R, 1]: the value, scalar critic)
     q_values: th.Tensor  # [K, N, B] every objective's Q on the samples (the first R from the target critic)
     actions: th.Tensor  # [N, B, D] the samples as actions: ``policy.squash(sampled)`` (the same tensor without tanh)
 
@@ -130,27 +132,36 @@ def target_distributions(
     the N samples, ``alpha * H(s')``, ``H = -mean_N log pi_old``: the bootstrap mixture shifted by it
     (the same mean as SAC's per-sample backup; alpha the current one, detached).
     """
-    atoms = policy.atoms  # [A]
     mean_old, stddev_old = policy.distribution(next_observations, target=True)  # [B, D]
     sampled = mean_old + stddev_old * noise  # [N, B, D]
     actions = policy.squash(sampled)  # [N, B, D]
     features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
-    logits = critic_samples(features, actions)  # [N, B, C * R, A] (C critics, member-major)
-    probs = th.softmax(logits.float(), dim=-1)  # [N, B, C * R, A]
+    logits = critic_samples(features, actions)  # [N, B, C * R, A] (C critics, member-major; A = 1 scalar critic)
     n_critics = policy.n_critics
-    if n_critics > 1:  # per sample and objective, the member with the lowest Q (clipped double Q)
-        probs = probs.view(*probs.shape[:2], n_critics, -1, probs.shape[-1])  # [N, B, C, R, A]
-        lowest = (probs @ atoms).argmin(dim=2, keepdim=True)  # [N, B, 1, R]
-        probs = probs.gather(2, lowest.unsqueeze(-1).expand(-1, -1, -1, -1, probs.shape[-1])).squeeze(2)  # [N, B, R, A]
-    q_reward = (probs @ atoms).permute(2, 0, 1)  # [R, N, B]
-    bootstrap = probs.mean(dim=0)  # [B, R, A]: the mixture over the N samples
+    if policy.scalar_critic:
+        q_all = logits[..., 0].float()  # [N, B, C * R]
+        if n_critics > 1:  # per sample and objective, the lowest member's Q (clipped double Q)
+            q_all = q_all.view(*q_all.shape[:2], n_critics, -1).min(dim=2).values  # [N, B, R]
+        q_reward = q_all.permute(2, 0, 1)  # [R, N, B]
+    else:
+        atoms = policy.atoms  # [A]
+        probs = th.softmax(logits.float(), dim=-1)  # [N, B, C * R, A]
+        if n_critics > 1:  # per sample and objective, the member with the lowest Q (clipped double Q)
+            probs = probs.view(*probs.shape[:2], n_critics, -1, probs.shape[-1])  # [N, B, C, R, A]
+            lowest = (probs @ atoms).argmin(dim=2, keepdim=True)  # [N, B, 1, R]
+            probs = probs.gather(2, lowest.unsqueeze(-1).expand(-1, -1, -1, -1, probs.shape[-1])).squeeze(2)  # [N, B, R, A]
+        q_reward = (probs @ atoms).permute(2, 0, 1)  # [R, N, B]
     if soft_target:  # the task's reward column gains gamma^n * alpha * H(s'), H estimated from the N samples
         entropy = -policy.action_log_prob(sampled, mean_old, stddev_old).mean(dim=0)  # [B]
         bonus = discounts * policy.log_entropy_coef.detach().exp() * entropy  # [B]
         rewards = th.cat([rewards[:, :1] + bonus.unsqueeze(-1), rewards[:, 1:]], dim=1)
-    target_probs = categorical_l2_project(
-        bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms, uniform=policy.atom_spacing == "linear"
-    )
+    if policy.scalar_critic:  # r + gamma^n * mean_N Q(s', a_i): the squared-error target, [B, R, 1]
+        target_probs = (rewards + discounts.unsqueeze(-1) * q_reward.mean(dim=1).T).unsqueeze(-1)
+    else:
+        bootstrap = probs.mean(dim=0)  # [B, R, A]: the mixture over the N samples
+        target_probs = categorical_l2_project(
+            bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms, uniform=policy.atom_spacing == "linear"
+        )
     return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions)
 
 
@@ -182,10 +193,13 @@ def estep(
     The combined weights are the sum of the q_k. With learned bounds, their learning signal is
     the task value of the combined improved distribution (:func:`learned_epsilon_objective`).
     """
+    # Without the task's fit (``task_fit=False``) the weights leave out q_task (objective 0, a fixed bound);
+    # its temperature still learns, and scales the pathwise step.
+    skip = 0 if config.task_fit else 1
     if not config.has_learned_bounds:
         fixed = temperature_dual(q_values, temperatures, config.epsilons)
         zero = th.zeros((), device=q_values.device)
-        return EStep(fixed.weights.sum(dim=0), fixed.temperature_loss, zero, temperatures.detach(),
+        return EStep(fixed.weights[skip:].sum(dim=0), fixed.temperature_loss, zero, temperatures.detach(),
                      fixed.kl / config.epsilons, config.epsilons[config.learned_index])  # fmt: skip
     if epsilon_head is None:
         raise ValueError("objectives with learned bounds need the policy's epsilon head")
@@ -193,7 +207,7 @@ def estep(
     fixed = temperature_dual(q_values[fixed_index], temperatures[fixed_index], config.epsilons[fixed_index])
     learned = learned_epsilon_estep(q_values[learned_index], epsilon_head())
     fixed_weights = fixed.weights.sum(dim=0)  # [N, B]
-    weights = fixed_weights + learned.weights.detach().sum(dim=0)  # [N, B]
+    weights = fixed.weights[skip:].sum(dim=0) + learned.weights.detach().sum(dim=0)  # [N, B]
     epsilon_loss = -learned_epsilon_objective(learned.weights, fixed_weights, q_values[0], config.n_objectives)
     all_temperatures = temperatures.detach().clone()
     all_temperatures[learned_index] = learned.temperatures.mean(dim=1)
@@ -229,6 +243,10 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
     objective keeps the relative weight its temperature gives it in the E-step. ``temperatures``
     is the E-step's ``[K]`` (detached here).
 
+    With ``config.task_fit`` False (the task's weighted fit off), this is the task's whole policy
+    step, and its scale is the reward's: ``-beta * mean_B (Q_task - alpha log pi)``, SAC's actor
+    loss, with each value objective's ``Q_k`` weighted by ``eta_task / eta_k``.
+
     With ``config.entropy_bonus`` the task's value is SAC's soft one, ``Q_task - alpha log pi(a|s')``
     (alpha = ``exp(policy.log_entropy_coef)``, in reward units, detached here; ``log pi`` of the
     squashed action with tanh policies, :meth:`MOMPOPolicy.action_log_prob`): the bonus keeps the
@@ -244,7 +262,7 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
         logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
     temperatures = temperatures.detach().reshape(-1)  # [K] (a scalar: the task's alone)
     logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])  # [B, C, R, A]
-    q_task = th.softmax(logits[:, :, 0].float(), dim=-1) @ policy.atoms  # [B, C]
+    q_task = policy.critic_values(logits[:, :, :1])[..., 0]  # [B, C]
     q_task = q_task.min(dim=1).values  # [B]: the lowest member's Q, as SAC's actor
     log_prob = None
     if config.entropy_bonus:
@@ -253,6 +271,8 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
     value = q_task / temperatures[0]  # [B]
     for index, objective in config.reparam_objectives:
         value = value + objective.q_values(next_observations, actions.unsqueeze(0)).squeeze(0) / temperatures[index]
+    if not config.task_fit:  # the task's whole step: SAC's actor loss in reward units (others relative to eta_task)
+        value = value * temperatures[0]
     return -config.reparam_weight * value.mean(), log_prob
 
 
@@ -271,7 +291,11 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
         critic_logits = policy.critic(critic_features, actions)  # [B, C * R, A]
     # Every member learns the same target; times C, so that each member's loss keeps the scale of one critic's.
     n_critics = policy.n_critics
-    critic_loss = categorical_cross_entropy(critic_logits.float(), target.target_probs.repeat(1, n_critics, 1)) * n_critics
+    targets = target.target_probs.repeat(1, n_critics, 1)  # [B, C * R, A]
+    if policy.scalar_critic:  # SAC's: half the squared error, summed over the members
+        critic_loss = 0.5 * (critic_logits.float() - targets).square().mean() * n_critics
+    else:
+        critic_loss = categorical_cross_entropy(critic_logits.float(), targets) * n_critics
 
     # M-step inputs: the online policy at s' (its encoder output feeds learned bounds).
     actor_features = policy.extract_features(next_observations, policy.actor_features_extractor)

@@ -140,8 +140,8 @@ def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) ->
         act_t = th.as_tensor(policy.scale_action(np.asarray(actions[:keep])), dtype=th.float32)
         features = policy.extract_features(obs_t, policy.critic_features_extractor)
         logits = model.critic(features, act_t).float()  # [B, C * R, A] (C critics, member-major)
-        logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])[:, :, 0]  # [B, C, A]: task heads
-        q = (th.softmax(logits, dim=-1) @ policy.atoms).min(dim=1).values  # the lowest member, as the target uses
+        logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])  # [B, C, R, A]
+        q = policy.critic_values(logits)[:, :, 0].min(dim=1).values  # task heads; the lowest member, as the target uses
     return float(q.mean()), float(returns[:keep].mean())
 
 
