@@ -19,6 +19,9 @@ the median of the paired ratios (with their range), the times the medians of the
 (10 action samples), ``small-budget-expansion2`` (residual blocks 256 -> 512 -> 256) and
 ``small-budget-lean`` (both) and ``small-budget-b128`` (batch 128) are cheaper variants whose learning
 is not measured; ``small-budget-reparam`` adds the pathwise task term (``reparam_weight=1``).
+``sac-style`` is humanoid run 23's configuration (scalar critics, two MLP members of 256x256, the
+task's step from the pathwise term alone, learned entropy in the step and the target; no action
+penalty), ``sac-style-n4`` the same with 4 action samples.
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch).
 """
 
@@ -40,6 +43,13 @@ from mompo_sb3.policies import GaussianActor
 from mompo_sb3.runtime import SPEED_VARIANTS, tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
+#: humanoid run 23's configuration over the small-budget preset (docs/results/humanoid-stand/scripts/run23.sh)
+SAC_STYLE = dict(
+    tau=0.005, target_update_period=1, action_penalty_epsilon=None, epsilon_mean=1.0, epsilon_stddev=1.0,
+    reparam_weight=1.0, entropy_coef="auto", soft_target=True, task_fit=False,
+    policy_kwargs={"squash_actions": True, "n_critics": 2, "normalize_observations": False, "critic_encoder": None,
+                   "critic_type": "scalar", "net_arch": {"pi": [256, 256], "qf": [256, 256]}},
+)  # fmt: skip
 
 
 class ShapeEnv(gym.Env):
@@ -143,6 +153,10 @@ def main() -> None:
             reparam_weight=1.0, action_penalty_epsilon=None, entropy_coef="auto", policy_kwargs={"squash_actions": True}
         ),  # fmt: skip
         "small-budget-lean-b128": dict(n_action_samples=10, batch_size=128, policy_kwargs=lean_encoder),
+        # run 23's: SAC's pieces inside MOMPO (scalar critics, two, MLP 256x256; the task's step pathwise alone)
+        "sac-style": SAC_STYLE,
+        # the same with 4 action samples (with task_fit=False they serve the bootstrap's mean and the teachers only)
+        "sac-style-n4": {**SAC_STYLE, "n_action_samples": 4},
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)
