@@ -47,7 +47,7 @@ class UpdateFunctions(NamedTuple):
     eager_distributions: Callable[..., update.TargetPass]
     eager_losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]
     #: (index into ``Losses``, name) of the losses logged: all but ``entropy_coef_loss`` where alpha is not learned
-    logged_losses: tuple[tuple[int, str], ...] = ()
+    logged_losses: tuple[tuple[int, str], ...]
 
 
 class NonFiniteError(FloatingPointError):

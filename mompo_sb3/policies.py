@@ -637,20 +637,23 @@ class MOMPOPolicy(BasePolicy):
             return output[..., 0].float()
         return th.softmax(output.float(), dim=-1) @ self.atoms
 
+    def lowest_q(self, output: th.Tensor, head: int = 0) -> th.Tensor:
+        """The lowest member's Q of one reward head from the critic's output ``[B, C * R, A]`` -> [B] (fp32)."""
+        output = output.view(output.shape[0], self.n_critics, -1, output.shape[-1])  # [B, C, R, A]
+        return self.critic_values(output[:, :, head : head + 1])[..., 0].min(dim=1).values
+
     def _make_critic(self, features_dim: int, action_dim: int) -> DistributionalCritic | EncodedCritic:
-        if self.scalar_critic:  # one output per head: Q itself, starting near 0
-            if self.critic_encoder is None:
-                return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, 1)
-            return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, 1,
-                                 initial_atom=None, **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
+        if self.scalar_critic:  # one output per head, Q itself, starting near 0
+            n_outputs, initial = 1, None
+        elif self.critic_encoder is None and self.atom_spacing != "symlog":
+            n_outputs, initial = self.n_atoms, None  # the paper's uniform start
+        else:  # symlog atoms (not the paper's) or the encoded critic: the mass starts on the atom nearest 0
+            n_outputs, initial = self.n_atoms, int(self.atoms.abs().argmin())
         if self.critic_encoder is None:
-            # symlog atoms (not the paper's) start, as the encoded critic always does, with the mass near 0
-            initial = int(self.atoms.abs().argmin()) if self.atom_spacing == "symlog" else None
-            return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads,
-                                        self.n_atoms, initial_atom=initial)  # fmt: skip
-        return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, self.n_atoms,
-                             initial_atom=int(self.atoms.abs().argmin()),
-                             **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
+            return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
+                                        initial_atom=initial)  # fmt: skip
+        return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
+                             initial_atom=initial, **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
 
     # ---------------------------------------------------------------- structure
     def online_target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:

@@ -137,31 +137,30 @@ def target_distributions(
     actions = policy.squash(sampled)  # [N, B, D]
     features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
     logits = critic_samples(features, actions)  # [N, B, C * R, A] (C critics, member-major; A = 1 scalar critic)
-    n_critics = policy.n_critics
-    if policy.scalar_critic:
-        q_all = logits[..., 0].float()  # [N, B, C * R]
-        if n_critics > 1:  # per sample and objective, the lowest member's Q (clipped double Q)
-            q_all = q_all.view(*q_all.shape[:2], n_critics, -1).min(dim=2).values  # [N, B, R]
-        q_reward = q_all.permute(2, 0, 1)  # [R, N, B]
-    else:
-        atoms = policy.atoms  # [A]
-        probs = th.softmax(logits.float(), dim=-1)  # [N, B, C * R, A]
-        if n_critics > 1:  # per sample and objective, the member with the lowest Q (clipped double Q)
-            probs = probs.view(*probs.shape[:2], n_critics, -1, probs.shape[-1])  # [N, B, C, R, A]
-            lowest = (probs @ atoms).argmin(dim=2, keepdim=True)  # [N, B, 1, R]
-            probs = probs.gather(2, lowest.unsqueeze(-1).expand(-1, -1, -1, -1, probs.shape[-1])).squeeze(2)  # [N, B, R, A]
-        q_reward = (probs @ atoms).permute(2, 0, 1)  # [R, N, B]
     if soft_target:  # the task's reward column gains gamma^n * alpha * H(s'), H estimated from the N samples
         entropy = -policy.action_log_prob(sampled, mean_old, stddev_old).mean(dim=0)  # [B]
         bonus = discounts * policy.log_entropy_coef.detach().exp() * entropy  # [B]
         rewards = th.cat([rewards[:, :1] + bonus.unsqueeze(-1), rewards[:, 1:]], dim=1)
-    if policy.scalar_critic:  # r + gamma^n * mean_N Q(s', a_i): the squared-error target, [B, R, 1]
-        target_probs = (rewards + discounts.unsqueeze(-1) * q_reward.mean(dim=1).T).unsqueeze(-1)
-    else:
-        bootstrap = probs.mean(dim=0)  # [B, R, A]: the mixture over the N samples
-        target_probs = categorical_l2_project(
-            bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms, uniform=policy.atom_spacing == "linear"
-        )
+    n_critics = policy.n_critics
+    if policy.scalar_critic:  # per sample and objective, the lowest member's Q (clipped double Q)
+        q_lowest = logits[..., 0].float().view(*logits.shape[:2], n_critics, -1).min(dim=2).values  # [N, B, R]
+        q_reward = q_lowest.permute(2, 0, 1)  # [R, N, B]
+        # r + gamma^n * mean_N Q(s', a_i): the squared-error target, [B, R, 1]
+        target_probs = (rewards + discounts.unsqueeze(-1) * q_lowest.mean(dim=0)).unsqueeze(-1)
+        return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions)
+    atoms = policy.atoms  # [A]
+    probs = th.softmax(logits.float(), dim=-1)  # [N, B, C * R, A]
+    probs = probs.view(*probs.shape[:2], n_critics, -1, probs.shape[-1])  # [N, B, C, R, A]
+    q_members = probs @ atoms  # [N, B, C, R]
+    if n_critics > 1:  # per sample and objective, the member with the lowest Q (clipped double Q)
+        lowest = q_members.argmin(dim=2, keepdim=True)  # [N, B, 1, R]
+        probs = probs.gather(2, lowest.unsqueeze(-1).expand(-1, -1, -1, -1, probs.shape[-1]))  # [N, B, 1, R, A]
+        q_members = q_members.gather(2, lowest)  # [N, B, 1, R]
+    probs, q_reward = probs.squeeze(2), q_members.squeeze(2).permute(2, 0, 1)  # [N, B, R, A], [R, N, B]
+    bootstrap = probs.mean(dim=0)  # [B, R, A]: the mixture over the N samples
+    target_probs = categorical_l2_project(
+        bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms, uniform=policy.atom_spacing == "linear"
+    )
     return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions)
 
 
@@ -207,7 +206,8 @@ def estep(
     fixed = temperature_dual(q_values[fixed_index], temperatures[fixed_index], config.epsilons[fixed_index])
     learned = learned_epsilon_estep(q_values[learned_index], epsilon_head())
     fixed_weights = fixed.weights.sum(dim=0)  # [N, B]
-    weights = fixed.weights[skip:].sum(dim=0) + learned.weights.detach().sum(dim=0)  # [N, B]
+    fitted = fixed_weights if config.task_fit else fixed.weights[1:].sum(dim=0)  # [N, B]
+    weights = fitted + learned.weights.detach().sum(dim=0)  # [N, B]
     epsilon_loss = -learned_epsilon_objective(learned.weights, fixed_weights, q_values[0], config.n_objectives)
     all_temperatures = temperatures.detach().clone()
     all_temperatures[learned_index] = learned.temperatures.mean(dim=1)
@@ -261,9 +261,7 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
     with th.autocast(config.device_type, dtype=th.bfloat16, enabled=config.bf16_critic):
         logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
     temperatures = temperatures.detach().reshape(-1)  # [K] (a scalar: the task's alone)
-    logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])  # [B, C, R, A]
-    q_task = policy.critic_values(logits[:, :, :1])[..., 0]  # [B, C]
-    q_task = q_task.min(dim=1).values  # [B]: the lowest member's Q, as SAC's actor
+    q_task = policy.lowest_q(logits)  # [B]: the lowest member's task Q, as SAC's actor
     log_prob = None
     if config.entropy_bonus:
         log_prob = policy.action_log_prob(samples, mean, stddev)  # [B]

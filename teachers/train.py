@@ -139,9 +139,7 @@ def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) ->
         obs_t = th.as_tensor(np.asarray(observations[:keep]), dtype=th.float32)
         act_t = th.as_tensor(policy.scale_action(np.asarray(actions[:keep])), dtype=th.float32)
         features = policy.extract_features(obs_t, policy.critic_features_extractor)
-        logits = model.critic(features, act_t).float()  # [B, C * R, A] (C critics, member-major)
-        logits = logits.view(logits.shape[0], policy.n_critics, -1, logits.shape[-1])  # [B, C, R, A]
-        q = policy.critic_values(logits)[:, :, 0].min(dim=1).values  # task heads; the lowest member, as the target uses
+        q = policy.lowest_q(model.critic(features, act_t))  # the task head's lowest member, as the target uses
     return float(q.mean()), float(returns[:keep].mean())
 
 
