@@ -21,7 +21,9 @@ the median of the paired ratios (with their range), the times the medians of the
 is not measured; ``small-budget-reparam`` adds the pathwise task term (``reparam_weight=1``).
 ``sac-style`` is humanoid run 23's configuration (scalar critics, two MLP members of 256x256, the
 task's step from the pathwise term alone, learned entropy in the step and the target; no action
-penalty), ``sac-style-n4`` the same with 4 action samples.
+penalty), ``sac-style-n4`` the same with 4 action samples; ``sac-networks`` is run 25's (run 23's with
+ReLU torsos and SAC's actor heads), ``sac-update`` run 26's (that with the current policy's 2 samples as
+the bootstrap: SAC's update inside MOMPO).
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch).
 """
 
@@ -50,6 +52,10 @@ SAC_STYLE = dict(
     policy_kwargs={"squash_actions": True, "n_critics": 2, "normalize_observations": False, "critic_encoder": None,
                    "critic_type": "scalar", "net_arch": {"pi": [256, 256], "qf": [256, 256]}},
 )  # fmt: skip
+
+
+#: humanoid run 25's: run 23's with SAC's networks (docs/results/humanoid-stand/scripts/run25.sh)
+SAC_NETWORKS = {**SAC_STYLE, "policy_kwargs": {**SAC_STYLE["policy_kwargs"], "torso": "relu", "actor_heads": "sac"}}
 
 
 class ShapeEnv(gym.Env):
@@ -157,6 +163,10 @@ def main() -> None:
         "sac-style": SAC_STYLE,
         # the same with 4 action samples (with task_fit=False they serve the bootstrap's mean and the teachers only)
         "sac-style-n4": {**SAC_STYLE, "n_action_samples": 4},
+        # run 25's: SAC's networks as well (ReLU torsos, clipped log-stddev head)
+        "sac-networks": SAC_NETWORKS,
+        # run 26's: and SAC's bootstrap (2 samples of the current policy at s')
+        "sac-update": {**SAC_NETWORKS, "bootstrap_policy": "online", "n_action_samples": 2},
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)

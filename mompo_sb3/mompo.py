@@ -37,6 +37,9 @@ from mompo_sb3.teachers import TeacherObjective, build_teacher_objectives
 
 SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
 
+#: Which policy's samples at s' the critic's target and the E-step evaluate (``MOMPO(bootstrap_policy=...)``).
+BOOTSTRAP_POLICIES = ("target", "online")
+
 
 class UpdateFunctions(NamedTuple):
     """The update as ``MOMPO`` runs it: compiled (``compile_update``) or eager, and the eager originals."""
@@ -131,6 +134,11 @@ class MOMPO(OffPolicyAlgorithm):
         policy step is the pathwise one alone, in reward units, ``-beta * E[Q_task - alpha log pi]``
         (SAC's actor loss), while the other objectives (teachers) keep their weighted fit and every
         trust region stays. The task's temperature still learns (and is logged).
+    :param bootstrap_policy: ``"target"`` (default, the paper's and acme's): the N actions at s' that
+        the critic's target and the E-step evaluate are samples of the target policy, which is also
+        the M-step's trust-region reference. ``"online"``: of the current policy (SAC's bootstrap);
+        the trust regions are then relative to the current policy and bound nothing across updates,
+        so use it with ``task_fit=False`` (the pathwise step alone), where it gives SAC's update.
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
@@ -210,6 +218,7 @@ class MOMPO(OffPolicyAlgorithm):
         target_entropy: float | str = "auto",
         soft_target: bool = False,
         task_fit: bool = True,
+        bootstrap_policy: str = "target",
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
         v_min: float = -150.0,
@@ -265,6 +274,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.target_entropy = target_entropy
         self.soft_target = soft_target
         self.task_fit = task_fit
+        self.bootstrap_policy = bootstrap_policy
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
@@ -340,6 +350,8 @@ class MOMPO(OffPolicyAlgorithm):
         if not self.task_fit and self.reparam_weight == 0:
             raise ValueError("task_fit=False leaves the task's policy step to the pathwise one: it needs reparam_weight > 0 "
                              f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
+        if self.bootstrap_policy not in BOOTSTRAP_POLICIES:
+            raise ValueError(f"bootstrap_policy must be one of {BOOTSTRAP_POLICIES}, got {self.bootstrap_policy!r}")
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
@@ -502,7 +514,8 @@ class MOMPO(OffPolicyAlgorithm):
             # Compiled on its own unless compile_update compiles it into the whole target pass.
             compile = self.compile_target and not self.compile_update
             target = self.critic_target
-            if isinstance(target, (EncodedCritic, CriticEnsemble)):
+            # The fused bf16 form is the paper's LayerNorm torso's; other critics run under autocast.
+            if isinstance(target, (EncodedCritic, CriticEnsemble)) or self.policy.torso != "layernorm":
                 self._low_precision_target = AutocastCritic(target, th.bfloat16, compile=compile)
             else:
                 self._low_precision_target = LowPrecisionCritic(target, th.bfloat16, compile=compile)
@@ -531,6 +544,7 @@ class MOMPO(OffPolicyAlgorithm):
             target_entropy=entropy[2],
             soft_target=bool(getattr(self, "soft_target", False)),  # zips saved before the option lack it
             task_fit=bool(getattr(self, "task_fit", True)),  # zips saved before the option lack it
+            online_bootstrap=getattr(self, "bootstrap_policy", "target") == "online",  # ditto
         )
 
     def _reparam_objectives(self) -> tuple[tuple[int, ValueObjective], ...]:
@@ -548,8 +562,9 @@ class MOMPO(OffPolicyAlgorithm):
 
             def distributions(next_observations, rewards, discounts, noise) -> update.TargetPass:
                 return update.target_distributions(
-                    policy, critic_samples, next_observations, rewards, discounts, noise, soft_target=config.soft_target
-                )
+                    policy, critic_samples, next_observations, rewards, discounts, noise,
+                    soft_target=config.soft_target, online_bootstrap=config.online_bootstrap,
+                )  # fmt: skip
 
             def losses(observations, actions, next_observations, target):
                 return update.update_losses(policy, observations, actions, next_observations, target, config)

@@ -43,12 +43,30 @@ def check_critic_and_duals(v_min: float, v_max: float, n_atoms: int, init_temper
         raise ValueError(f"init_temperature must be a finite number > 0, got {init_temperature!r}")
 
 
-def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int]) -> nn.Sequential:
-    """Linear -> LayerNorm -> tanh, then Linear -> ELU for each further size (the paper's torso)."""
+#: The MLP torsos of the actor and the (MLP) critic: the paper's, and SAC's.
+TORSOS = ("layernorm", "relu")
+#: The actor's output heads: MPO's (small-init mean, softplus stddev) and SAC's (clipped log-stddev).
+ACTOR_HEADS = ("mpo", "sac")
+SAC_LOG_STD_MIN, SAC_LOG_STD_MAX = -20.0, 2.0  # SB3's SAC actor clips its log-stddev to these
+
+
+def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int], torso: str = "layernorm") -> nn.Sequential:
+    """The torso of an MLP network.
+
+    ``"layernorm"`` (the paper's): Linear -> LayerNorm -> tanh, then Linear -> ELU for each further
+    size. ``"relu"`` (SB3 SAC's and TD3's): Linear -> ReLU for each size.
+    """
+    if torso not in TORSOS:
+        raise ValueError(f"torso must be one of {TORSOS}, got {torso!r}")
     if not sizes:
         raise ValueError(
             "MOMPO's networks need at least one hidden layer (net_arch=[] is refused: the paper's first layer is "
             "Linear -> LayerNorm -> tanh); pass e.g. net_arch=[64]"
+        )
+    if torso == "relu":
+        inputs = [input_dim, *sizes[:-1]]
+        return nn.Sequential(
+            *[m for prev, size in zip(inputs, sizes, strict=True) for m in (nn.Linear(prev, size), nn.ReLU())]
         )
     layers: list[nn.Module] = [nn.Linear(input_dim, sizes[0]), nn.LayerNorm(sizes[0]), nn.Tanh()]
     for prev, size in zip(sizes[:-1], sizes[1:], strict=True):
@@ -220,29 +238,40 @@ class EpsilonHead(nn.Module):
 
 
 class GaussianActor(nn.Module):
-    """Diagonal Gaussian: mean (no squashing, small init) and stddev = sp(x) * init_std / sp(0) + min_std.
+    """Diagonal Gaussian over the torso's output (``torso``, :func:`layer_norm_mlp`).
 
-    With ``n_epsilons > 0`` it also carries an :class:`EpsilonHead` (agent-chosen teacher bounds).
+    ``heads="mpo"`` (the paper's): mean (small init) and stddev = sp(x) * init_std / sp(0) + min_std.
+    ``heads="sac"`` (SB3 SAC's): both heads with PyTorch's default init, stddev = exp(clip(x, -20, 2))
+    (``init_std`` and ``min_std`` unused). With ``n_epsilons > 0`` it also carries an
+    :class:`EpsilonHead` (agent-chosen teacher bounds).
     """
 
     optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
 
     def __init__(self, features_dim: int, action_dim: int, net_arch, init_std: float, min_std: float,
-                 n_epsilons: int = 0, epsilon_max: float = 1.0) -> None:  # fmt: skip
+                 n_epsilons: int = 0, epsilon_max: float = 1.0, torso: str = "layernorm",
+                 heads: str = "mpo") -> None:  # fmt: skip
         super().__init__()
-        self.encoder = layer_norm_mlp(features_dim, net_arch)
+        if heads not in ACTOR_HEADS:
+            raise ValueError(f"actor_heads must be one of {ACTOR_HEADS}, got {heads!r}")
+        self.heads = heads
+        self.encoder = layer_norm_mlp(features_dim, net_arch, torso)
         self.mean_head = nn.Linear(net_arch[-1], action_dim)
         self.stddev_head = nn.Linear(net_arch[-1], action_dim)
-        for head in (self.mean_head, self.stddev_head):
-            nn.init.uniform_(head.weight, -1e-4, 1e-4)
-            nn.init.zeros_(head.bias)
+        if heads == "mpo":
+            for head in (self.mean_head, self.stddev_head):
+                nn.init.uniform_(head.weight, -1e-4, 1e-4)
+                nn.init.zeros_(head.bias)
         self.init_std, self.min_std = init_std, min_std
         self._std_scale = init_std / F.softplus(th.zeros(())).item()
         self.epsilon_head = EpsilonHead(net_arch[-1], n_epsilons, epsilon_max) if n_epsilons else None
 
     def forward_with_hidden(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         hidden = self.encoder(features)  # [B, W]
-        stddev = F.softplus(self.stddev_head(hidden)) * self._std_scale + self.min_std
+        if self.heads == "sac":
+            stddev = self.stddev_head(hidden).clamp(SAC_LOG_STD_MIN, SAC_LOG_STD_MAX).exp()
+        else:
+            stddev = F.softplus(self.stddev_head(hidden)) * self._std_scale + self.min_std
         return self.mean_head(hidden), stddev, hidden
 
     def forward(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor]:  # ([B, D], [B, D])
@@ -260,10 +289,10 @@ class DistributionalCritic(nn.Module):
     optimizer: th.optim.Optimizer  # set by MOMPOPolicy._build
 
     def __init__(self, features_dim: int, action_dim: int, net_arch, n_heads: int, n_atoms: int,
-                 initial_atom: int | None = None) -> None:  # fmt: skip
+                 initial_atom: int | None = None, torso: str = "layernorm") -> None:  # fmt: skip
         super().__init__()
         self.n_heads, self.n_atoms, self.features_dim = n_heads, n_atoms, features_dim
-        self.torso = layer_norm_mlp(features_dim + action_dim, net_arch)
+        self.torso = layer_norm_mlp(features_dim + action_dim, net_arch, torso)
         self.logits = nn.Linear(net_arch[-1], n_heads * n_atoms)
         init_logits(self.logits, n_heads, n_atoms, initial_atom)
 
@@ -380,11 +409,13 @@ class LowPrecisionCritic:
 
 
 class AutocastCritic:
-    """Low-precision evaluation of an :class:`EncodedCritic` (or a :class:`CriticEnsemble`) over N actions per state: its
+    """Low-precision evaluation of an :class:`EncodedCritic`, a :class:`CriticEnsemble` or an MLP critic whose torso is not
+    the paper's (``torso="relu"``) over N actions per state: its
     ``forward_samples`` under bf16 autocast (optionally compiled). The same interface as
     :class:`LowPrecisionCritic`; it reads the critic's own weights, so :meth:`refresh` has nothing to do."""
 
-    def __init__(self, critic: EncodedCritic | CriticEnsemble, dtype: th.dtype = th.bfloat16, compile: bool = False) -> None:
+    def __init__(self, critic: DistributionalCritic | EncodedCritic | CriticEnsemble, dtype: th.dtype = th.bfloat16,
+                 compile: bool = False) -> None:  # fmt: skip
         self.critic, self.dtype = critic, dtype
         self._forward = (
             CompiledOrEager(self._autocast_forward, "the bf16 target critic") if compile else self._autocast_forward
@@ -462,6 +493,12 @@ class MOMPOPolicy(BasePolicy):
         and the M-step's likelihood live before the tanh (a KL is the same on either side of it);
         the critic and the value objectives see the squashed actions; a teacher loaded from such a
         model applies the tanh correction as for SAC.
+    :param torso: ``"layernorm"`` (default, the paper's): the actor's and the MLP critic's torso is
+        Linear -> LayerNorm -> tanh, then Linear -> ELU. ``"relu"``: Linear -> ReLU throughout (SB3
+        SAC's and TD3's MLPs). The encoded critic (``critic_encoder``) keeps its own form.
+    :param actor_heads: ``"mpo"`` (default, the paper's): a small-init mean head and a softplus
+        stddev starting at ``init_std``. ``"sac"``: SB3 SAC's heads, PyTorch's default init and
+        stddev = exp(log-stddev clipped to [-20, 2]); ``init_std`` and ``min_std`` then go unused.
     :param init_entropy_coef: ``None`` (default): no entropy term. A value > 0: the coefficient
         alpha of the pathwise step's entropy bonus (set by ``MOMPO(entropy_coef=...)``), kept as
         ``log_entropy_coef``; learned (``learn_entropy_coef``, SAC's rule, at the policy's
@@ -509,6 +546,8 @@ class MOMPOPolicy(BasePolicy):
         squash_actions: bool = False,
         n_critics: int = 1,
         critic_type: str = "categorical",
+        torso: str = "layernorm",
+        actor_heads: str = "mpo",
         init_entropy_coef: float | None = None,
         learn_entropy_coef: bool = False,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
@@ -574,6 +613,11 @@ class MOMPOPolicy(BasePolicy):
         if critic_type not in CRITIC_TYPES:
             raise ValueError(f"critic_type must be one of {CRITIC_TYPES}, got {critic_type!r}")
         self.critic_type = str(critic_type)
+        if torso not in TORSOS:
+            raise ValueError(f"torso must be one of {TORSOS}, got {torso!r}")
+        if actor_heads not in ACTOR_HEADS:
+            raise ValueError(f"actor_heads must be one of {ACTOR_HEADS}, got {actor_heads!r}")
+        self.torso, self.actor_heads = str(torso), str(actor_heads)
         if init_entropy_coef is not None and not (init_entropy_coef > 0 and math.isfinite(init_entropy_coef)):
             raise ValueError(f"init_entropy_coef must be None or a finite number > 0, got {init_entropy_coef!r}")
         self.init_entropy_coef = None if init_entropy_coef is None else float(init_entropy_coef)
@@ -595,7 +639,7 @@ class MOMPOPolicy(BasePolicy):
         self.critic_features_extractor = self.make_features_extractor()
         features_dim = self.actor_features_extractor.features_dim
         self.actor = GaussianActor(features_dim, action_dim, self.net_arch["pi"], self.init_std, self.min_std,
-                                   self.n_learned_epsilons, self.epsilon_max)  # fmt: skip
+                                   self.n_learned_epsilons, self.epsilon_max, self.torso, self.actor_heads)  # fmt: skip
         self.obs_normalizer = (
             ObservationNormalizer(tuple(self.observation_space.shape or ()), clip=self.obs_clip)
             if self.normalize_observations
@@ -651,7 +695,7 @@ class MOMPOPolicy(BasePolicy):
             n_outputs, initial = self.n_atoms, int(self.atoms.abs().argmin())
         if self.critic_encoder is None:
             return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
-                                        initial_atom=initial)  # fmt: skip
+                                        initial_atom=initial, torso=self.torso)  # fmt: skip
         return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
                              initial_atom=initial, **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
 
@@ -689,6 +733,8 @@ class MOMPOPolicy(BasePolicy):
             squash_actions=self.squash_actions,
             n_critics=self.n_critics,
             critic_type=self.critic_type,
+            torso=self.torso,
+            actor_heads=self.actor_heads,
             init_entropy_coef=self.init_entropy_coef,
             learn_entropy_coef=self.learn_entropy_coef,
             features_extractor_class=self.features_extractor_class,

@@ -182,11 +182,14 @@ class Teacher(nn.Module):
 
     def __init__(self, kind: str, encoder: nn.Module, mean_head: nn.Module, stddev: nn.Module | nn.Parameter,
                  observation_space: spaces.Box, action_space: spaces.Box, std_scale: float = 1.0,
-                 min_std: float = 0.0, source: str = "", squashed: bool | None = None) -> None:  # fmt: skip
+                 min_std: float = 0.0, source: str = "", squashed: bool | None = None,
+                 log_std_head: bool | None = None) -> None:  # fmt: skip
         super().__init__()
         self.kind, self.encoder, self.mean_head = kind, encoder, mean_head
         #: actions are tanh of the Gaussian's samples (SAC, TQC, MOMPO with ``squash_actions``)
         self.squashed = kind == "sac" if squashed is None else bool(squashed)
+        #: the stddev head gives a log-stddev clipped to [-20, 2] (SAC, TQC, MOMPO with ``actor_heads="sac"``)
+        self.log_std_head = kind == "sac" if log_std_head is None else bool(log_std_head)
         if isinstance(stddev, nn.Parameter):
             self.log_std = stddev  # PPO: a parameter vector
             self.stddev_head = None
@@ -303,7 +306,7 @@ class Teacher(nn.Module):
                           action_space: spaces.Box, source: str) -> Teacher:  # fmt: skip
         """A MOMPO teacher: the model's own :class:`~mompo_sb3.policies.GaussianActor`, rebuilt from the
         saved policy kwargs (plain numbers only), with its saved weights loaded into it."""
-        from mompo_sb3.policies import DEFAULT_POLICY_ARCH, GaussianActor
+        from mompo_sb3.policies import ACTOR_HEADS, DEFAULT_POLICY_ARCH, TORSOS, GaussianActor
 
         net_arch = policy_kwargs.get("net_arch")
         arch = net_arch.get("pi") if isinstance(net_arch, dict) else net_arch
@@ -314,18 +317,27 @@ class Teacher(nn.Module):
         min_std = float(policy_kwargs.get("min_std", 1e-6))
         if not (init_std > 0 and math.isfinite(init_std) and min_std >= 0 and math.isfinite(min_std)):
             raise TeacherLoadError(f"{source}: init_std/min_std must be finite, > 0 and >= 0; got {init_std!r}, {min_std!r}")
+        torso, heads = policy_kwargs.get("torso", "layernorm"), policy_kwargs.get("actor_heads", "mpo")
+        if torso not in TORSOS:
+            raise TeacherLoadError(f"{source}: the policy's torso {torso!r} is not one of {TORSOS}")
+        if heads not in ACTOR_HEADS:
+            raise TeacherLoadError(f"{source}: the policy's actor_heads {heads!r} is not one of {ACTOR_HEADS}")
         actor_state = {k[len("actor.") :]: v for k, v in state.items() if k.startswith("actor.")}
         if not actor_state:
             raise TeacherLoadError(f"{source}: the weights hold no 'actor.' tensors")
         # Shapes first, from the declared sizes alone, so that a lying net_arch allocates nothing.
         obs_size, action_size = int(np.prod(observation_space.shape)), int(np.prod(action_space.shape))
-        linear_indices = [0] + [3 + 2 * k for k in range(len(arch) - 1)]  # Linear, LN, Tanh, (Linear, ELU)*
+        if torso == "layernorm":
+            linear_indices = [0] + [3 + 2 * k for k in range(len(arch) - 1)]  # Linear, LN, Tanh, (Linear, ELU)*
+        else:
+            linear_indices = [2 * k for k in range(len(arch))]  # (Linear, ReLU)*
         inputs = [obs_size, *arch[:-1]]
         expected_shapes: dict[str, tuple[int, ...]] = {
             f"encoder.{i}.weight": (size, width) for i, size, width in zip(linear_indices, arch, inputs, strict=True)
         }
-        expected_shapes.update({"mean_head.weight": (action_size, arch[-1]), "stddev_head.weight": (action_size, arch[-1]),
-                                "encoder.1.weight": (arch[0],)})  # fmt: skip
+        expected_shapes.update({"mean_head.weight": (action_size, arch[-1]), "stddev_head.weight": (action_size, arch[-1])})
+        if torso == "layernorm":
+            expected_shapes["encoder.1.weight"] = (arch[0],)
         for name, shape in expected_shapes.items():
             found = actor_state.get(name)
             if found is None:
@@ -340,7 +352,7 @@ class Teacher(nn.Module):
             n_epsilons = int(actor_state["epsilon_head.net.4.bias"].reshape(-1).shape[0])
             if not 0 < n_epsilons <= 64:
                 raise TeacherLoadError(f"{source}: actor.epsilon_head has {n_epsilons} outputs (allowed: 1 to 64)")
-        actor = GaussianActor(obs_size, action_size, arch, init_std, min_std, n_epsilons)
+        actor = GaussianActor(obs_size, action_size, arch, init_std, min_std, n_epsilons, torso=torso, heads=heads)
         expected = actor.state_dict()
         missing = sorted(set(expected) - set(actor_state))
         if missing:
@@ -356,7 +368,8 @@ class Teacher(nn.Module):
         if not isinstance(squashed, bool):
             raise TeacherLoadError(f"{source}: squash_actions must be true or false, got {squashed!r}")
         teacher = cls("mompo", actor.encoder, actor.mean_head, actor.stddev_head, observation_space, action_space,
-                      std_scale=actor._std_scale, min_std=min_std, source=source, squashed=squashed)  # fmt: skip
+                      std_scale=actor._std_scale, min_std=min_std, source=source, squashed=squashed,
+                      log_std_head=heads == "sac")  # fmt: skip
         if "obs_normalizer.mean" in state or "obs_normalizer.var" in state:
             clip = policy_kwargs.get("obs_clip", 10.0)
             if not isinstance(clip, (int, float)) or isinstance(clip, bool):
@@ -427,7 +440,7 @@ class Teacher(nn.Module):
             stddev = self.log_std.exp().expand_as(mean)
         else:
             assert self.stddev_head is not None
-            if self.kind == "sac":
+            if getattr(self, "log_std_head", self.kind == "sac"):  # teachers pickled before the option lack it
                 stddev = self.stddev_head(hidden).clamp(_SAC_LOG_STD_MIN, _SAC_LOG_STD_MAX).exp()
             else:
                 stddev = F.softplus(self.stddev_head(hidden)) * self.std_scale + self.min_std

@@ -67,6 +67,8 @@ class UpdateConfig:
     soft_target: bool = False  # the task critic learns the soft value (the entropy bonus in its target)
     #: the task's improved distribution joins the M-step's weighted fit (False: its step is the pathwise one alone)
     task_fit: bool = True
+    #: the N samples at s' are the current policy's (SAC's bootstrap), not the target policy's
+    online_bootstrap: bool = False
 
     @property
     def has_learned_bounds(self) -> bool:
@@ -119,6 +121,7 @@ def target_distributions(
     discounts: th.Tensor,  # [B] gamma^n * (1 - done)
     noise: th.Tensor,  # [N, B, D] standard normal
     soft_target: bool = False,
+    online_bootstrap: bool = False,
 ) -> TargetPass:
     """The target policy's samples at s', and the target critic's Q on them and projected target.
 
@@ -131,8 +134,11 @@ def target_distributions(
     soft one, ``r + gamma^n (Z(s', a') - alpha log pi_old(a'|s'))``, with the bonus taken as its mean over
     the N samples, ``alpha * H(s')``, ``H = -mean_N log pi_old``: the bootstrap mixture shifted by it
     (the same mean as SAC's per-sample backup; alpha the current one, detached).
+
+    ``online_bootstrap`` (``MOMPO(bootstrap_policy="online")``): the samples, and ``mean_old`` and
+    ``stddev_old``, are the current policy's (SAC's bootstrap), not the target policy's.
     """
-    mean_old, stddev_old = policy.distribution(next_observations, target=True)  # [B, D]
+    mean_old, stddev_old = policy.distribution(next_observations, target=not online_bootstrap)  # [B, D]
     sampled = mean_old + stddev_old * noise  # [N, B, D]
     actions = policy.squash(sampled)  # [N, B, D]
     features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]

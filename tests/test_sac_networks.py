@@ -1,0 +1,194 @@
+"""SAC's networks and bootstrap inside MOMPO: ``policy_kwargs.torso="relu"`` (ReLU MLP torsos),
+``policy_kwargs.actor_heads="sac"`` (a clipped log-stddev head) and ``MOMPO(bootstrap_policy="online")``."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import pytest
+import torch as th
+from helpers import small_model
+from torch import nn
+
+from mompo_sb3 import MOMPO, Teacher
+from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic
+from mompo_sb3.teachers import TeacherLoadError
+
+NETS = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
+
+
+def sac_networks(torso="relu", actor_heads="sac", **kwargs):
+    options = dict(
+        seed=0, action_penalty_epsilon=None, reparam_weight=1.0, task_fit=False, entropy_coef="auto", soft_target=True,
+        policy_kwargs={**NETS, "critic_type": "scalar", "n_critics": 2, "torso": torso, "actor_heads": actor_heads},
+    )  # fmt: skip
+    return small_model(**{**options, **kwargs})
+
+
+def layer_types(module: nn.Module) -> list[type]:
+    return [type(m) for m in module]
+
+
+def test_the_default_torso_is_the_papers():
+    model = small_model(seed=0)
+    assert layer_types(model.policy.actor.encoder) == [nn.Linear, nn.LayerNorm, nn.Tanh, nn.Linear, nn.ELU]
+    assert layer_types(model.policy.critic.torso) == [nn.Linear, nn.LayerNorm, nn.Tanh, nn.Linear, nn.ELU]
+
+
+def test_relu_torso_is_sacs_mlp_in_the_actor_and_every_critic():
+    model = sac_networks()
+    relu_mlp = [nn.Linear, nn.ReLU, nn.Linear, nn.ReLU]
+    assert layer_types(model.policy.actor.encoder) == relu_mlp
+    for critic in (*model.policy.critic.members, *model.policy.critic_target.members):
+        assert layer_types(critic.torso) == relu_mlp
+
+
+def test_sac_heads_give_the_clipped_log_stddev():
+    actor = sac_networks().policy.actor
+    features = th.randn(4, 3)
+    hidden = actor.encoder(features)
+    mean, stddev = actor(features)
+    th.testing.assert_close(mean, actor.mean_head(hidden))
+    th.testing.assert_close(stddev, actor.stddev_head(hidden).clamp(-20.0, 2.0).exp())
+    with th.no_grad():
+        actor.stddev_head.bias.fill_(50.0)
+        assert th.allclose(actor(features)[1], th.full_like(stddev, 2.0).exp())
+        actor.stddev_head.bias.fill_(-50.0)
+        assert th.allclose(actor(features)[1], th.full_like(stddev, -20.0).exp())
+    # PyTorch's default init (not the paper's ~1e-4 one): the means differ from state to state from the start
+    assert sac_networks().policy.actor.mean_head.weight.abs().max() > 1e-2
+
+
+def test_mpo_heads_start_at_init_std_everywhere():
+    actor = small_model(seed=0, policy_kwargs=dict(net_arch=[16], init_std=0.3)).policy.actor
+    th.testing.assert_close(actor(th.randn(4, 3))[1], th.full((4, 1), 0.3), atol=1e-3, rtol=0)
+
+
+@pytest.mark.parametrize(("name", "value"), [("torso", "tanh"), ("torso", None), ("actor_heads", "sb3"), ("actor_heads", 1)])
+def test_bad_network_option_is_named(name, value):
+    allowed = {"torso": r"\('layernorm', 'relu'\)", "actor_heads": r"\('mpo', 'sac'\)"}[name]
+    with pytest.raises(ValueError, match=rf"{name} must be one of {allowed}, got {value!r}"):
+        small_model(seed=0, policy_kwargs={"net_arch": [16], name: value})
+
+
+@pytest.mark.parametrize("value", ["current", "", None])
+def test_bad_bootstrap_policy_is_named(value):
+    with pytest.raises(ValueError, match=rf"bootstrap_policy must be one of \('target', 'online'\), got {value!r}"):
+        small_model(seed=0, bootstrap_policy=value)
+
+
+@pytest.mark.parametrize("online", [False, True])
+def test_the_bootstrap_samples_the_chosen_policy(online):
+    model = sac_networks(bootstrap_policy="online" if online else "target", tau=0.005, target_update_period=1)
+    model.learn(200)  # 150 updates: the Polyak target policy now lags the current one
+    data = model.replay_buffer.sample(16)
+    target = model._target_pass(data)
+    policy = model.policy
+    with th.no_grad():
+        current, lagging = policy.distribution(data.next_observations), policy.distribution(data.next_observations, True)
+    assert not th.allclose(current[0], lagging[0])
+    expected = current if online else lagging
+    th.testing.assert_close(target.mean_old, expected[0])
+    th.testing.assert_close(target.stddev_old, expected[1])
+    assert model._update_config().online_bootstrap is online
+
+
+def test_options_survive_save_load(tmp_path):
+    model = sac_networks(bootstrap_policy="online")
+    model.learn(120)
+    model.save(tmp_path / "m.zip")
+    loaded = MOMPO.load(tmp_path / "m.zip", env=model.get_env())
+    assert (loaded.policy.torso, loaded.policy.actor_heads, loaded.bootstrap_policy) == ("relu", "sac", "online")
+    obs = th.as_tensor(model.replay_buffer.sample(8).observations)
+    with th.no_grad():
+        for a, b in zip(loaded.policy.distribution(obs), model.policy.distribution(obs), strict=True):
+            th.testing.assert_close(a, b)
+    loaded.learn(20)  # trains on after loading
+
+
+@pytest.mark.parametrize(("torso", "actor_heads"), [("relu", "sac"), ("relu", "mpo"), ("layernorm", "sac")])
+def test_teacher_density_equals_the_models(torso, actor_heads, tmp_path):
+    model = sac_networks(torso, actor_heads)
+    model.learn(120)
+    model.save(tmp_path / "m.zip")
+    teacher = Teacher.load(tmp_path / "m.zip")
+    assert teacher.log_std_head is (actor_heads == "sac")
+    gen = th.Generator().manual_seed(0)
+    obs = th.randn(32, 3, generator=gen)
+    actions = th.rand(32, 1, generator=gen) * 1.8 - 0.9
+    with th.no_grad():
+        mean, std = model.policy.distribution(obs)
+    reference = th.distributions.TransformedDistribution(
+        th.distributions.Normal(mean, std), [th.distributions.TanhTransform()]
+    ).log_prob(actions).sum(-1)  # fmt: skip
+    th.testing.assert_close(teacher.log_prob(obs, actions), reference, rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("torso", "gelu", r"torso 'gelu' is not one of \('layernorm', 'relu'\)"),
+    ("actor_heads", "beta", r"actor_heads 'beta' is not one of \('mpo', 'sac'\)"),
+])  # fmt: skip
+def test_teacher_refuses_an_unknown_network_form(key, value, message, tmp_path):
+    model = sac_networks()
+    model.save(tmp_path / "m.zip")
+    with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
+        for item in src.namelist():
+            content = src.read(item)
+            if item == "data":
+                data = json.loads(content)
+                kwargs = data["policy_kwargs"]
+                assert kwargs[key] in ("relu", "sac")
+                kwargs[key] = value
+                content = json.dumps(data).encode()
+            dst.writestr(item, content)
+    with pytest.raises(TeacherLoadError, match=message):
+        Teacher.load(tmp_path / "bad.zip")
+
+
+def test_a_relu_teacher_with_the_wrong_layer_shape_is_refused(tmp_path):
+    model = sac_networks()
+    model.save(tmp_path / "m.zip")
+    with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
+        for item in src.namelist():
+            content = src.read(item)
+            if item == "data":
+                data = json.loads(content)
+                data["policy_kwargs"]["net_arch"] = {"pi": [32, 16], "qf": [32, 32]}  # the weights are 32 x 32
+                content = json.dumps(data).encode()
+            dst.writestr(item, content)
+    with pytest.raises(TeacherLoadError, match=r"actor\.encoder\.2\.weight has shape \(32, 32\).* need \(16, 32\)"):
+        Teacher.load(tmp_path / "bad.zip")
+
+
+def test_bf16_target_of_a_relu_critic_runs_under_autocast_and_matches_fp32():
+    model = sac_networks(bf16_target=True, policy_kwargs={**NETS, "torso": "relu"})  # one categorical MLP critic
+    assert isinstance(model._low_precision_critic(), AutocastCritic)
+    assert isinstance(small_model(seed=0, bf16_target=True)._low_precision_critic(), LowPrecisionCritic)
+    model.learn(120)
+    features, actions = th.randn(16, 3), th.rand(4, 16, 1) * 2 - 1
+    with th.no_grad():
+        reference = model.critic_target.forward_samples(features, actions)
+    fast = model._low_precision_critic()(features, actions)
+    th.testing.assert_close(fast, reference, atol=3e-2, rtol=3e-2)
+
+
+@pytest.mark.slow
+def test_sacs_update_inside_mompo_learns_pendulum():
+    """CI-sized learning check of humanoid run 26's recipe (run 23's with SAC's networks and bootstrap) on
+    Pendulum-v1: >= -300 after 6k steps."""
+    import gymnasium as gym
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    th.set_num_threads(2)
+    model = MOMPO(
+        "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
+        learning_rate=3e-4, reparam_weight=1.0, task_fit=False, action_penalty_epsilon=None, entropy_coef="auto",
+        soft_target=True, tau=0.005, target_update_period=1, epsilon_mean=1.0, epsilon_stddev=1.0,
+        bootstrap_policy="online", n_action_samples=2,
+        policy_kwargs=dict(squash_actions=True, critic_type="scalar", n_critics=2, torso="relu", actor_heads="sac",
+                           net_arch=dict(pi=[64, 64], qf=[128, 128])),
+    )  # fmt: skip
+    model.learn(6000)
+    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
+    assert mean_return >= -300, mean_return
