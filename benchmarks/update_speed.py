@@ -22,8 +22,8 @@ is not measured; ``small-budget-reparam`` adds the pathwise task term (``reparam
 ``sac-style`` is humanoid run 23's configuration (scalar critics, two MLP members of 256x256, the
 task's step from the pathwise term alone, learned entropy in the step and the target; no action
 penalty), ``sac-style-n4`` the same with 4 action samples; ``sac-networks`` is run 25's (run 23's with
-ReLU torsos and SAC's actor heads), ``sac-update`` run 26's (that with the current policy's 2 samples as
-the bootstrap: SAC's update inside MOMPO).
+ReLU torsos and SAC's actor heads), ``small-budget-sac`` the preset of that name, run 26's (that with the
+current policy's 2 samples as the bootstrap: SAC's update inside MOMPO).
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch).
 """
 
@@ -42,6 +42,7 @@ from stable_baselines3 import SAC
 from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
+from mompo_sb3.presets import SAC_UPDATE_KWARGS
 from mompo_sb3.runtime import SPEED_VARIANTS, tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
@@ -165,8 +166,8 @@ def main() -> None:
         "sac-style-n4": {**SAC_STYLE, "n_action_samples": 4},
         # run 25's: SAC's networks as well (ReLU torsos, clipped log-stddev head)
         "sac-networks": SAC_NETWORKS,
-        # run 26's: and SAC's bootstrap (2 samples of the current policy at s')
-        "sac-update": {**SAC_NETWORKS, "bootstrap_policy": "online", "n_action_samples": 2},
+        # run 26's, the small-budget-sac preset: and SAC's bootstrap (2 samples of the current policy at s')
+        "small-budget-sac": SAC_UPDATE_KWARGS,
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)

@@ -13,6 +13,17 @@ suite's environments) and its effect is measured in ``docs/benchmarks.md``:
 | replay ratio | ``train_freq=2``: one update per 2 agent steps (0.25 per control step with action repeat 2), what 2 cores afford for 1M control steps in 2 hours | |
 | action repeat | env ``action_repeat=2`` | half the decisions per episode |
 | speed | ``bf16_target``, ``bf16_critic``, ``compile_update`` | the update's cost |
+
+``small-budget-sac`` keeps that budget (replay ratio, action repeat, speed options) and takes the
+task's policy step and critic from SAC (humanoid run 26, the configuration that learns
+humanoid-stand here): two scalar critics learned by squared error (``critic_type="scalar"``,
+``n_critics=2``), ReLU MLPs of 256x256 (``torso="relu"``) and SAC's actor heads
+(``actor_heads="sac"``), raw observations, the task's step the pathwise one alone in reward units
+(``task_fit=False``, ``reparam_weight=1``) with SAC's learned entropy bonus in the step and in the
+critic's target (``entropy_coef="auto"``, ``soft_target=True``), the bootstrap from 2 samples of the
+current policy (``bootstrap_policy="online"``, ``n_action_samples=2``), one-step returns, Polyak
+targets (``tau=0.005`` every update), lr 3e-4, no action penalty, loose trust regions (1.0). Teacher
+objectives keep MO-MPO's E-step and weighted fit, each with its own bound.
 """
 
 from __future__ import annotations
@@ -41,27 +52,66 @@ class Preset:
     fit_support: bool = False
 
 
+_SMALL_BUDGET_KWARGS: dict[str, Any] = {
+    "policy_kwargs": {
+        "normalize_observations": True,
+        "atom_spacing": "symlog",
+        "critic_encoder": {"width": 256, "blocks": 2, "expansion": 4},
+        "net_arch": {"pi": [256, 256, 256], "qf": [256]},
+    },
+    "n_atoms": 101,
+    "train_freq": 2,
+    "gradient_steps": 1,
+    "learning_starts": 5000,
+    **FAST_OPTIONS,
+}
+#: humanoid run 26's settings over ``small-budget`` (docs/results/humanoid-stand/scripts/run26.sh)
+SAC_UPDATE_KWARGS: dict[str, Any] = {
+    "learning_rate": 3e-4,
+    "n_steps": 1,
+    "tau": 0.005,
+    "target_update_period": 1,
+    "action_penalty_epsilon": None,
+    "epsilon_mean": 1.0,
+    "epsilon_stddev": 1.0,
+    "reparam_weight": 1.0,
+    "entropy_coef": "auto",
+    "soft_target": True,
+    "task_fit": False,
+    "bootstrap_policy": "online",
+    "n_action_samples": 2,
+    "policy_kwargs": {
+        "squash_actions": True,
+        "n_critics": 2,
+        "normalize_observations": False,
+        "critic_encoder": None,
+        "critic_type": "scalar",
+        "torso": "relu",
+        "actor_heads": "sac",
+        "net_arch": {"pi": [256, 256], "qf": [256, 256]},
+    },
+}
+
 PRESETS: dict[str, Preset] = {
     "paper": Preset("paper", "The paper's settings (MOMPO's defaults)."),
     "small-budget": Preset(
         "small-budget",
         "Humanoid on two CPU cores: normalised observations, a state-encoding residual critic with a fitted "
         "support, one update per agent step, action repeat 2, the fast bf16/compiled update.",
-        kwargs={
-            "policy_kwargs": {
-                "normalize_observations": True,
-                "atom_spacing": "symlog",
-                "critic_encoder": {"width": 256, "blocks": 2, "expansion": 4},
-                "net_arch": {"pi": [256, 256, 256], "qf": [256]},
-            },
-            "n_atoms": 101,
-            "train_freq": 2,
-            "gradient_steps": 1,
-            "learning_starts": 5000,
-            **FAST_OPTIONS,
-        },
+        kwargs=_SMALL_BUDGET_KWARGS,
         env_kwargs={"action_repeat": 2},
         fit_support=True,
+    ),
+    "small-budget-sac": Preset(
+        "small-budget-sac",
+        "small-budget's update budget and action repeat with SAC's critic, networks, bootstrap and task step inside "
+        "MOMPO (two scalar ReLU critics, the pathwise soft step alone, learned entropy); teachers keep MO-MPO's fit.",
+        kwargs={
+            **_SMALL_BUDGET_KWARGS,
+            **SAC_UPDATE_KWARGS,
+            "policy_kwargs": {**_SMALL_BUDGET_KWARGS["policy_kwargs"], **SAC_UPDATE_KWARGS["policy_kwargs"]},
+        },
+        env_kwargs={"action_repeat": 2},
     ),
 }
 
@@ -119,4 +169,4 @@ def suite_action_repeat(env: Any) -> int | None:
     return int(unwrapped.action_repeat) if isinstance(unwrapped, DmControlEnv) else None
 
 
-__all__ = ["PRESETS", "Preset", "build_preset_kwargs", "get_preset", "suite_action_repeat"]
+__all__ = ["PRESETS", "SAC_UPDATE_KWARGS", "Preset", "build_preset_kwargs", "get_preset", "suite_action_repeat"]

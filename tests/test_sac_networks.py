@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import json
+import re
 import zipfile
+from pathlib import Path
 
 import pytest
 import torch as th
@@ -13,6 +15,7 @@ from torch import nn
 
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic
+from mompo_sb3.presets import PRESETS, build_preset_kwargs
 from mompo_sb3.teachers import TeacherLoadError
 
 NETS = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
@@ -173,22 +176,49 @@ def test_bf16_target_of_a_relu_critic_runs_under_autocast_and_matches_fp32():
     th.testing.assert_close(fast, reference, atol=3e-2, rtol=3e-2)
 
 
+def run_script_overrides(name: str) -> dict:
+    """The ``--set`` overrides of a recorded humanoid run's command (docs/results/humanoid-stand/scripts/)."""
+    from mompo_teachers.train import parse_overrides
+
+    script = (Path(__file__).parents[1] / "docs/results/humanoid-stand/scripts" / name).read_text()
+    items = re.findall(r"--set (?:'([^']+)'|(\S+))", script)
+    return parse_overrides([quoted or plain for quoted, plain in items])
+
+
+def test_small_budget_sac_preset_is_run_26s_command():
+    """``small-budget-sac`` is ``small-budget`` with run 26's ``--set`` overrides, up to the categorical support
+    (unused by the scalar critics; the preset does not fit it, so it needs no v_min/v_max outside the suite)."""
+    recorded, _ = build_preset_kwargs("small-budget", "Pendulum-v1", None, {**run_script_overrides("run26.sh"),
+                                                                            "v_min": 0.0, "v_max": 1.0})  # fmt: skip
+    preset, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, {})
+    unused = {"v_min", "v_max"}
+    assert {k: v for k, v in recorded.items() if k not in unused} == preset
+    assert PRESETS["small-budget-sac"].env_kwargs == PRESETS["small-budget"].env_kwargs == {"action_repeat": 2}
+
+
+def test_small_budget_sac_preset_builds_its_options():
+    model = MOMPO.preset("small-budget-sac", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000, seed=0)
+    assert model.get_env().envs[0].unwrapped.action_repeat == 2
+    policy = model.policy
+    assert (policy.torso, policy.actor_heads, policy.critic_type, policy.n_critics) == ("relu", "sac", "scalar", 2)
+    assert policy.obs_normalizer is None and policy.squash_actions
+    assert (model.bootstrap_policy, model.n_action_samples, model.task_fit, model.soft_target) == ("online", 2, False, True)
+    assert model.compile_update and model.bf16_target and model.train_freq.frequency == 2
+
+
 @pytest.mark.slow
-def test_sacs_update_inside_mompo_learns_pendulum():
-    """CI-sized learning check of humanoid run 26's recipe (run 23's with SAC's networks and bootstrap) on
-    Pendulum-v1: >= -300 after 6k steps."""
+def test_small_budget_sac_preset_learns_pendulum():
+    """CI-sized learning check of the ``small-budget-sac`` preset (humanoid run 26's recipe) on Pendulum-v1, with
+    smaller networks, one update per step and no compilation: >= -300 after 6k steps."""
     import gymnasium as gym
     from stable_baselines3.common.evaluation import evaluate_policy
 
     th.set_num_threads(2)
-    model = MOMPO(
-        "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
-        learning_rate=3e-4, reparam_weight=1.0, task_fit=False, action_penalty_epsilon=None, entropy_coef="auto",
-        soft_target=True, tau=0.005, target_update_period=1, epsilon_mean=1.0, epsilon_stddev=1.0,
-        bootstrap_policy="online", n_action_samples=2,
-        policy_kwargs=dict(squash_actions=True, critic_type="scalar", n_critics=2, torso="relu", actor_heads="sac",
-                           net_arch=dict(pi=[64, 64], qf=[128, 128])),
+    model = MOMPO.preset(
+        "small-budget-sac", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
+        compile_update=False, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
     )  # fmt: skip
+    assert (model.bootstrap_policy, model.policy.torso, model.policy.actor_heads) == ("online", "relu", "sac")
     model.learn(6000)
     mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
     assert mean_return >= -300, mean_return

@@ -231,6 +231,8 @@ _add(
         "env steps.",
         settings=(
             Setting("MOMPO small-budget", "mompo/humanoid-stand-v0", preset="small-budget", agent=HUMANOID_RECIPE),
+            # humanoid run 26: SAC's critic, networks, bootstrap and task step inside MOMPO, the same budget
+            Setting("MOMPO small-budget-sac", "mompo/humanoid-stand-v0", preset="small-budget-sac"),
             Setting("SAC (SB3 defaults)", "mompo/humanoid-stand-v0", algo="sac"),
             # SAC at MOMPO's update budget (action repeat 2, one update per 2 agent steps): what fits in 2 hours
             # here (SB3's defaults, one update per control step, take ~4x as many updates: ~6 hours for 1M steps)
