@@ -209,14 +209,16 @@ def test_small_budget_sac_preset_builds_its_options():
 @pytest.mark.slow
 def test_small_budget_sac_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-sac`` preset (humanoid run 26's recipe) on Pendulum-v1, with
-    smaller networks, one update per step and no compilation: >= -300 after 6k steps."""
+    smaller networks, one update per step, fp32 and no compilation (on networks this small the speed options cost
+    more than they save): >= -300 after 6k steps."""
     import gymnasium as gym
     from stable_baselines3.common.evaluation import evaluate_policy
 
     th.set_num_threads(2)
     model = MOMPO.preset(
         "small-budget-sac", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
-        compile_update=False, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
+        compile_update=False, bf16_target=False, bf16_critic=False,
+        policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
     )  # fmt: skip
     assert (model.bootstrap_policy, model.policy.torso, model.policy.actor_heads) == ("online", "relu", "sac")
     model.learn(6000)
