@@ -28,3 +28,11 @@ def params_of(model):
 
 def same_params(a, b):
     return all(th.equal(a[k], b[k]) for k in a)
+
+
+def squashed_log_prob(mean, std, actions):
+    """torch's own density of ``tanh(u)``, ``u ~ N(mean, std)``, at ``actions`` [B, D] -> [B] (the reference
+    for a squashed policy's or teacher's log-density)."""
+    return th.distributions.TransformedDistribution(
+        th.distributions.Normal(mean, std), [th.distributions.TanhTransform()]
+    ).log_prob(actions).sum(-1)  # fmt: skip

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch as th
-from helpers import small_model
+from helpers import small_model, squashed_log_prob
 from torch import nn
 
 from mompo_sb3 import MOMPO, Teacher
@@ -122,10 +122,20 @@ def test_teacher_density_equals_the_models(torso, actor_heads, tmp_path):
     actions = th.rand(32, 1, generator=gen) * 1.8 - 0.9
     with th.no_grad():
         mean, std = model.policy.distribution(obs)
-    reference = th.distributions.TransformedDistribution(
-        th.distributions.Normal(mean, std), [th.distributions.TanhTransform()]
-    ).log_prob(actions).sum(-1)  # fmt: skip
-    th.testing.assert_close(teacher.log_prob(obs, actions), reference, rtol=1e-4, atol=1e-4)
+    th.testing.assert_close(teacher.log_prob(obs, actions), squashed_log_prob(mean, std, actions), rtol=1e-4, atol=1e-4)
+
+
+def with_edited_data(path: Path, out: Path, edit) -> Path:
+    """A copy of a model zip whose JSON ``data`` entry went through ``edit(data)`` (in place)."""
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.namelist():
+            content = src.read(item)
+            if item == "data":
+                data = json.loads(content)
+                edit(data)
+                content = json.dumps(data).encode()
+            dst.writestr(item, content)
+    return out
 
 
 @pytest.mark.parametrize(("key", "value", "message"), [
@@ -135,33 +145,24 @@ def test_teacher_density_equals_the_models(torso, actor_heads, tmp_path):
 def test_teacher_refuses_an_unknown_network_form(key, value, message, tmp_path):
     model = sac_networks()
     model.save(tmp_path / "m.zip")
-    with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
-        for item in src.namelist():
-            content = src.read(item)
-            if item == "data":
-                data = json.loads(content)
-                kwargs = data["policy_kwargs"]
-                assert kwargs[key] in ("relu", "sac")
-                kwargs[key] = value
-                content = json.dumps(data).encode()
-            dst.writestr(item, content)
+
+    def edit(data):
+        assert data["policy_kwargs"][key] in ("relu", "sac")
+        data["policy_kwargs"][key] = value
+
     with pytest.raises(TeacherLoadError, match=message):
-        Teacher.load(tmp_path / "bad.zip")
+        Teacher.load(with_edited_data(tmp_path / "m.zip", tmp_path / "bad.zip", edit))
 
 
 def test_a_relu_teacher_with_the_wrong_layer_shape_is_refused(tmp_path):
     model = sac_networks()
     model.save(tmp_path / "m.zip")
-    with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
-        for item in src.namelist():
-            content = src.read(item)
-            if item == "data":
-                data = json.loads(content)
-                data["policy_kwargs"]["net_arch"] = {"pi": [32, 16], "qf": [32, 32]}  # the weights are 32 x 32
-                content = json.dumps(data).encode()
-            dst.writestr(item, content)
+
+    def edit(data):
+        data["policy_kwargs"]["net_arch"] = {"pi": [32, 16], "qf": [32, 32]}  # the weights are 32 x 32
+
     with pytest.raises(TeacherLoadError, match=r"actor\.encoder\.2\.weight has shape \(32, 32\).* need \(16, 32\)"):
-        Teacher.load(tmp_path / "bad.zip")
+        Teacher.load(with_edited_data(tmp_path / "m.zip", tmp_path / "bad.zip", edit))
 
 
 def test_bf16_target_of_a_relu_critic_runs_under_autocast_and_matches_fp32():

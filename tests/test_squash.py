@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch as th
-from helpers import small_model
+from helpers import small_model, squashed_log_prob
 
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.update import reparam_task_loss
@@ -80,10 +80,7 @@ def test_save_load_and_teacher_density(squashed, tmp_path):
     actions = th.rand(32, 1, generator=gen) * 1.8 - 0.9  # normalised units, inside (-1, 1)
     with th.no_grad():
         mean, std = squashed.policy.distribution(obs)
-    reference = th.distributions.TransformedDistribution(
-        th.distributions.Normal(mean, std), [th.distributions.TanhTransform()]
-    ).log_prob(actions).sum(-1)  # fmt: skip
-    th.testing.assert_close(teacher.log_prob(obs, actions), reference, rtol=1e-4, atol=1e-4)
+    th.testing.assert_close(teacher.log_prob(obs, actions), squashed_log_prob(mean, std, actions), rtol=1e-4, atol=1e-4)
 
 
 def test_an_unsquashed_teacher_keeps_the_plain_density(tmp_path):
