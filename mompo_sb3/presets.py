@@ -23,7 +23,10 @@ humanoid-stand here): two scalar critics learned by squared error (``critic_type
 critic's target (``entropy_coef="auto"``, ``soft_target=True``), the bootstrap from 2 samples of the
 current policy (``bootstrap_policy="online"``, ``n_action_samples=2``), one-step returns, Polyak
 targets (``tau=0.005`` every update), lr 3e-4, no action penalty, loose trust regions (1.0). Teacher
-objectives keep MO-MPO's E-step and weighted fit, each with its own bound.
+objectives keep MO-MPO's E-step and weighted fit, each with its own bound, but over the preset's 2
+samples of the current policy: their fit then has no trust region across updates, and learned bounds
+need ``teacher_epsilon_max < log 2``. With teachers, pass ``n_action_samples`` (e.g. 20) beside the
+preset; how well the preset composes teachers is not measured yet.
 """
 
 from __future__ import annotations
