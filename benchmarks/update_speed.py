@@ -177,7 +177,7 @@ def main() -> None:
     common = dict(buffer_size=20_000, value_objectives=objectives, n_steps=1, seed=0,
                   tune_allocator=args.allocator == "tuned")  # fmt: skip
     variants = {
-        name: MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **common, **presets[name])
+        name: MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **{**common, **presets[name]})
         if name in presets
         else MOMPO("MlpPolicy", env, **common, **settings[name])
         for name in names
