@@ -30,6 +30,7 @@ from torch.nn import functional as F
 
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.objectives import ValueObjective
+from mompo_sb3.policies import SAC_LOG_STD_MAX, SAC_LOG_STD_MIN
 
 _ACTIVATIONS = {"ReLU": nn.ReLU, "Tanh": nn.Tanh, "ELU": nn.ELU, "LeakyReLU": nn.LeakyReLU, "GELU": nn.GELU,
                 "SiLU": nn.SiLU}  # fmt: skip
@@ -43,7 +44,6 @@ _POLICY_KINDS = {
     "MultiInputMOMPOPolicy": "mompo",
 }
 _DETERMINISTIC = {"TD3Policy": "TD3/DDPG", "DDPGPolicy": "DDPG"}
-_SAC_LOG_STD_MIN, _SAC_LOG_STD_MAX = -20.0, 2.0
 _TANH_EPS = 1e-6  # SB3's SquashedDiagGaussianDistribution epsilon
 
 
@@ -441,7 +441,7 @@ class Teacher(nn.Module):
         else:
             assert self.stddev_head is not None
             if getattr(self, "log_std_head", self.kind == "sac"):  # teachers pickled before the option lack it
-                stddev = self.stddev_head(hidden).clamp(_SAC_LOG_STD_MIN, _SAC_LOG_STD_MAX).exp()
+                stddev = self.stddev_head(hidden).clamp(SAC_LOG_STD_MIN, SAC_LOG_STD_MAX).exp()
             else:
                 stddev = F.softplus(self.stddev_head(hidden)) * self.std_scale + self.min_std
         return mean, stddev * self.stddev_scale
