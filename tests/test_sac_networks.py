@@ -211,7 +211,8 @@ def test_small_budget_sac_preset_builds_its_options():
 def test_small_budget_sac_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-sac`` preset (humanoid run 26's recipe) on Pendulum-v1, with
     smaller networks, one update per step, fp32 and no compilation (on networks this small the speed options cost
-    more than they save): >= -300 after 6k steps."""
+    more than they save): >= -300 after 6k steps. It stands for run 23's recipe as well (the scalar critics,
+    ``task_fit=False`` and the learned entropy it shares), whose own Pendulum check it replaced (CI time)."""
     import gymnasium as gym
     from stable_baselines3.common.evaluation import evaluate_policy
 

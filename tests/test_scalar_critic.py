@@ -157,22 +157,3 @@ def test_bad_task_fit_is_named(value):
 def test_task_fit_off_needs_the_pathwise_step():
     with pytest.raises(ValueError, match=r"task_fit=False .* needs reparam_weight > 0 \(got reparam_weight=0.0\)"):
         small_model(seed=0, task_fit=False)
-
-
-@pytest.mark.slow
-def test_sac_in_mompo_learns_pendulum():
-    """CI-sized learning check of humanoid run 23's recipe (scalar critic, two members, the task's step from the
-    pathwise term alone, learned entropy bonus in the step and the target) on Pendulum-v1: >= -300 after 6k steps."""
-    import gymnasium as gym
-    from stable_baselines3.common.evaluation import evaluate_policy
-
-    th.set_num_threads(2)
-    model = MOMPO(
-        "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
-        learning_rate=3e-4, reparam_weight=1.0, task_fit=False, action_penalty_epsilon=None, entropy_coef="auto",
-        soft_target=True, tau=0.005, target_update_period=1, epsilon_mean=1.0, epsilon_stddev=1.0,
-        policy_kwargs=dict(squash_actions=True, critic_type="scalar", n_critics=2, net_arch=dict(pi=[64, 64], qf=[128, 128])),
-    )  # fmt: skip
-    model.learn(6000)
-    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
-    assert mean_return >= -300, mean_return
