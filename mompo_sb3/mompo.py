@@ -490,13 +490,26 @@ class MOMPO(OffPolicyAlgorithm):
             self._record({name: th.stack([s[name] for s in stats]).mean(dim=0) for name in stats[0]})
 
     def _update_targets(self) -> None:
+        """Hard copy (``tau >= 1``) or Polyak average of every online/target pair, as one foreach call
+        over all their parameters (SB3's ``polyak_update`` is two kernels per tensor: ~0.7 ms per update
+        on the small-budget-sac networks here, the foreach form ~0.1 ms); running statistics are copied."""
+        online_params: list[th.Tensor] = []
+        target_params: list[th.Tensor] = []
+        for online, target in self.policy.online_target_pairs():
+            online_list, target_list = list(online.parameters()), list(target.parameters())
+            if len(online_list) != len(target_list):
+                raise ValueError(
+                    f"target network {type(target).__name__} has {len(target_list)} parameters, its online network "
+                    f"{len(online_list)}: they must match one to one"
+                )
+            online_params += online_list
+            target_params += target_list
         with th.no_grad():
-            for online, target in self.policy.online_target_pairs():
+            if target_params:
                 if self.tau >= 1.0:
-                    for p_target, p in zip(target.parameters(), online.parameters(), strict=True):
-                        p_target.copy_(p)
-                else:
-                    polyak_update(online.parameters(), target.parameters(), self.tau)
+                    th._foreach_copy_(target_params, online_params)
+                else:  # target <- target + tau * (online - target) = (1 - tau) target + tau online
+                    th._foreach_lerp_(target_params, online_params, self.tau)
             for online_stats, target_stats in self._batch_norm_stats:
                 polyak_update(online_stats, target_stats, 1.0)
         if self._low_precision_target is not None:

@@ -163,3 +163,23 @@ def test_vec_normalize_and_hindsight_replay():
                   **{**SMALL, "learning_starts": 20})  # fmt: skip
     model.learn(80)
     assert model._n_updates > 0 and isinstance(model.replay_buffer, HerReplayBuffer)
+
+
+@pytest.mark.parametrize("tau", [0.005, 0.3, 1.0])
+def test_target_update_equals_sb3_polyak_update(tau):
+    """The foreach target update is SB3's ``polyak_update`` (``tau=1``: a copy) on every online/target pair."""
+    from stable_baselines3.common.utils import polyak_update
+
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, tau=tau, **{**SMALL, "target_update_period": 1000})
+    model.learn(100)  # the online networks moved, the targets not yet
+    pairs = model.policy.online_target_pairs()
+    expected = [[p.detach().clone() for p in target.parameters()] for _, target in pairs]
+    with th.no_grad():
+        for (online, _), copies in zip(pairs, expected, strict=True):
+            polyak_update(list(online.parameters()), copies, tau)
+    assert any(not th.equal(a, b) for (_, t), c in zip(pairs, expected, strict=True)
+               for a, b in zip(t.parameters(), c, strict=True))  # fmt: skip
+    model._update_targets()
+    for (_, target), copies in zip(pairs, expected, strict=True):
+        for actual, reference in zip(target.parameters(), copies, strict=True):
+            th.testing.assert_close(actual, reference, rtol=0, atol=1e-6)
