@@ -70,9 +70,11 @@ class Timers:
         return timed
 
 
-def instrument(model: MOMPO, timers: Timers) -> None:
+def instrument(model: MOMPO, timers: Timers):
     """Timers around the parts of ``model``'s update (instance attributes; ``torch.Tensor.backward`` and
-    ``clip_grad_norm_`` process-wide while ``timers.on``)."""
+    ``clip_grad_norm_`` process-wide, timing only while ``timers.on``). Returns a function that takes
+    the two process-wide ones off again."""
+    backward, clip = th.Tensor.backward, th.nn.utils.clip_grad_norm_
     buffer = model.replay_buffer
     buffer.sample = timers.wrap("sample", buffer.sample)  # type: ignore[method-assign]
     model._target_pass = timers.wrap("target pass", model._target_pass)  # type: ignore[method-assign]
@@ -83,6 +85,12 @@ def instrument(model: MOMPO, timers: Timers) -> None:
         optimizer.step = timers.wrap("optimizer steps", optimizer.step)  # type: ignore[method-assign]
     th.Tensor.backward = timers.wrap("backward", th.Tensor.backward)  # type: ignore[method-assign]
     th.nn.utils.clip_grad_norm_ = timers.wrap("clip", th.nn.utils.clip_grad_norm_)
+
+    def restore() -> None:
+        th.Tensor.backward = backward  # type: ignore[method-assign]
+        th.nn.utils.clip_grad_norm_ = clip
+
+    return restore
 
 
 def main() -> None:
@@ -99,7 +107,7 @@ def main() -> None:
     update_speed.fill(model, 5000, np.random.default_rng(0))
     update_speed.time_updates(model, 10)  # warm-up (and compilation)
     timers = Timers()
-    instrument(model, timers)
+    restore = instrument(model, timers)
     phases: dict[str, list[float]] = {name: [] for name in (*PHASES, "other")}
     whole: list[float] = []
     for _ in range(args.rounds):
@@ -114,6 +122,7 @@ def main() -> None:
                 phases[name].append(timers.current.get(name, 0.0))
             phases["other"].append(total - sum(timers.current.values()))
         timers.on = False
+    restore()
     mode = "eager" if args.eager else "compiled" if model.compile_update else "eager"
     print(f"{args.variant} ({mode}), threads={args.threads}, batch {model.batch_size}, N={model.n_action_samples}, "
           f"{args.rounds} x {args.updates} updates; ms, medians")  # fmt: skip
