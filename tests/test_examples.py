@@ -137,7 +137,7 @@ def test_unknown_teacher_name_lists_the_available_ones():
     shipped = {p.stem for p in (Path(mompo_teachers.__file__).parent / "zoo").glob("*.zip")}
     assert set(mompo_teachers.available()) == shipped and len(shipped) >= 4
     for name in mompo_teachers.available():
-        # the shipped humanoid-stand teacher is SB3's SAC (teachers/README.md); the others MOMPO's
+        # each shipped teacher's JSON names the algorithm that trained it (MOMPO's unless it says SAC's)
         assert mompo_teachers.load(name).kind == mompo_teachers.info(name).get("algo", "mompo")
 
 
