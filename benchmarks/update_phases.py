@@ -3,10 +3,10 @@
 Times the real update (``MOMPO.train``) with wall-clock timers wrapped around its parts: the replay
 sample, the target pass (target critic over the B x N bootstrap pairs, compiled with the preset), the
 losses' forward, the backward pass, the two gradient-norm clips, the optimizer steps and the target
-update; ``other`` is the rest (zero_grad, the finite check, the dual clamp, the stacking of the
-statistics). Each phase is the median over the timed updates; ``sum`` their sum, ``update`` the
-median whole update measured without the timers in the same process, alternating with the timed
-rounds (the timers themselves cost ~10 us per phase).
+update; ``other`` is the rest (the learning-rate update, zero_grad, the finite check, the dual
+clamp, the statistics and the logger's record). Each phase is the median over the timed updates;
+``sum`` their sum, ``update`` the median whole update measured without the timers in the same
+process, alternating with the timed rounds: ``sum`` against ``update`` shows the timers' own cost.
 
     python benchmarks/update_phases.py --variant small-budget-sac --threads 2
     python benchmarks/update_phases.py --variant small-budget-sac --threads 2 --eager   # no torch.compile

@@ -491,8 +491,8 @@ class MOMPO(OffPolicyAlgorithm):
 
     def _update_targets(self) -> None:
         """Hard copy (``tau >= 1``) or Polyak average of every online/target pair, as one foreach call
-        over all their parameters (SB3's ``polyak_update`` is two kernels per tensor: ~0.7 ms per update
-        on the small-budget-sac networks here, the foreach form ~0.1 ms); running statistics are copied."""
+        over all their parameters (SB3's ``polyak_update`` launches two kernels per tensor); running
+        statistics are copied. ``benchmarks/update_phases.py`` times it (``target update``)."""
         online_params: list[th.Tensor] = []
         target_params: list[th.Tensor] = []
         for online, target in self.policy.online_target_pairs():
