@@ -469,6 +469,20 @@ class MOMPO(OffPolicyAlgorithm):
             for online, target in self.policy.online_target_pairs()
         ]
         self._batch_norm_stats = [(online, target) for online, target in pairs if online]
+        # Every online/target parameter pair, in order, for the foreach target update (gathered once here, not
+        # per update; loading and .to() keep the parameter objects).
+        online_params: list[th.Tensor] = []
+        target_params: list[th.Tensor] = []
+        for online, target in self.policy.online_target_pairs():
+            online_list, target_list = list(online.parameters()), list(target.parameters())
+            if len(online_list) != len(target_list):
+                raise ValueError(
+                    f"target network {type(target).__name__} has {len(target_list)} parameters, its online network "
+                    f"{len(online_list)}: they must match one to one"
+                )
+            online_params += online_list
+            target_params += target_list
+        self._target_update_params = (online_params, target_params)
 
     # ------------------------------------------------------------------ training
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
@@ -493,17 +507,7 @@ class MOMPO(OffPolicyAlgorithm):
         """Hard copy (``tau >= 1``) or Polyak average of every online/target pair, as one foreach call
         over all their parameters (SB3's ``polyak_update`` launches two kernels per tensor); running
         statistics are copied. ``benchmarks/update_phases.py`` times it (``target update``)."""
-        online_params: list[th.Tensor] = []
-        target_params: list[th.Tensor] = []
-        for online, target in self.policy.online_target_pairs():
-            online_list, target_list = list(online.parameters()), list(target.parameters())
-            if len(online_list) != len(target_list):
-                raise ValueError(
-                    f"target network {type(target).__name__} has {len(target_list)} parameters, its online network "
-                    f"{len(online_list)}: they must match one to one"
-                )
-            online_params += online_list
-            target_params += target_list
+        online_params, target_params = self._target_update_params
         with th.no_grad():
             if target_params:
                 if self.tau >= 1.0:
@@ -697,6 +701,7 @@ class MOMPO(OffPolicyAlgorithm):
             "_low_precision_target",
             "_update",
             "_batch_norm_stats",
+            "_target_update_params",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
