@@ -37,6 +37,7 @@ VARIANTS = {
     "small-budget-sac": SAC_UPDATE_KWARGS,
     "sac-networks": update_speed.SAC_NETWORKS,
     "small-budget": {},
+    **update_speed.SAC_PRESET_LEVERS,
 }
 PHASES = ("sample", "target pass", "losses forward", "backward", "clip", "optimizer steps", "target update")
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import statistics
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -132,6 +133,28 @@ class Args:
     )
 
 
+def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
+    """The small-budget-sac preset's settings with ``policy_kwargs`` changed."""
+    return {**SAC_UPDATE_KWARGS, "policy_kwargs": {**SAC_UPDATE_KWARGS["policy_kwargs"], **policy_kwargs}}
+
+
+#: Levers on the small-budget-sac preset: running observation normalisation; run 28's SimBa critic (a state
+#: encoder of 2 residual LayerNorm blocks, width 256, expansion 4, and a 256 head per action); a lighter one.
+SAC_PRESET_LEVERS = {
+    "small-budget-sac-obsnorm": _on_sac_preset(normalize_observations=True),
+    "small-budget-sac-simba": _on_sac_preset(
+        normalize_observations=True,
+        critic_encoder={"width": 256, "blocks": 2, "expansion": 4},
+        net_arch={"pi": [256, 256], "qf": [256]},
+    ),
+    "small-budget-sac-simba-exp2": _on_sac_preset(
+        normalize_observations=True,
+        critic_encoder={"width": 256, "blocks": 1, "expansion": 2},
+        net_arch={"pi": [256, 256], "qf": [256]},
+    ),
+}
+
+
 def main() -> None:
     args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
@@ -168,6 +191,7 @@ def main() -> None:
         "sac-networks": SAC_NETWORKS,
         # run 26's, the small-budget-sac preset: and SAC's bootstrap (2 samples of the current policy at s')
         "small-budget-sac": SAC_UPDATE_KWARGS,
+        **SAC_PRESET_LEVERS,
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
     unknown = set(names) - set(settings) - set(presets)
