@@ -141,6 +141,9 @@ def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
 #: Levers on the small-budget-sac preset: running observation normalisation; run 28's SimBa critic (a state
 #: encoder of 2 residual LayerNorm blocks, width 256, expansion 4, and a 256 head per action); a lighter one.
 SAC_PRESET_LEVERS = {
+    # the humanoid figures' teacher settings: 20 action samples for the teachers' E-step (and the bootstrap)
+    "small-budget-sac-n20": {**SAC_UPDATE_KWARGS, "n_action_samples": 20},
+    "small-budget-sac-n8": {**SAC_UPDATE_KWARGS, "n_action_samples": 8},
     "small-budget-sac-obsnorm": _on_sac_preset(normalize_observations=True),
     "small-budget-sac-simba": _on_sac_preset(
         normalize_observations=True,

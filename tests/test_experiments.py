@@ -242,3 +242,27 @@ def test_trial_measures_on_known_policies(tmp_path):
     mean, _ = teacher.distribution(th.zeros(3, 4))
     assert th.allclose(mean, th.tensor([0.8, 0.0]).expand(3, 2))
     assert MOMPO.load(path).policy is not None
+
+
+def test_humanoid_figures_build_their_agents_on_the_preset_that_learns(tmp_path):
+    """Each humanoid figure's MOMPO trials build their agent (preset, shipped teachers, learned bounds within
+    log N) on ``small-budget-sac``, with the same update in the settings with and without teachers."""
+    from mompo_sb3.experiments.figures import HUMANOID_AGENT, HUMANOID_PRESET
+    from mompo_sb3.experiments.trial import build_agent, make_env
+
+    names = ("humanoid-stand-stand-teacher", "humanoid-walk-stand-teacher", "humanoid-walk-switching",
+             "humanoid-walk-learned-epsilon")  # fmt: skip
+    labels = set()
+    for name in names:
+        for trial in {t.variant: t for t in expand(get_figure(name), "small", seeds=1)}.values():
+            setting = trial.setting
+            assert setting.preset == HUMANOID_PRESET and dict(setting.agent) == HUMANOID_AGENT, trial.variant
+            setting = dataclasses.replace(setting, agent={**setting.agent, "buffer_size": 1000})
+            env = make_env(setting)
+            model = build_agent(setting, 0, env, tmp_path)
+            assert model.n_action_samples == 8 and model.policy.n_critics == 2, trial.variant
+            teacher_names = [o.name for o in model.objectives if o.name in {spec.name for spec in setting.teachers}]
+            assert len(teacher_names) == len(setting.teachers), (trial.variant, [o.name for o in model.objectives])
+            env.close()
+            labels.add((name, setting.label))
+    assert len(labels) == 9  # 2 + 2 + 2 + 3 settings, each over its grid (bounds, sparsity)

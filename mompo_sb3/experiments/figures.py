@@ -2,7 +2,8 @@
 
 Two scales each: ``small`` runs on a 2-core machine (the budgets RESULTS.md reports), ``paper``
 is the paper's protocol (10 seeds, longer budgets) for a cluster (``--address``). The humanoid
-figures use the ``small-budget`` preset (docs/humanoid.md) and the shipped humanoid teachers.
+figures use the ``small-budget-sac`` preset (docs/humanoid.md), with 8 action samples for the teachers' E-step
+(:data:`HUMANOID_AGENT`), and the shipped humanoid teachers.
 """
 
 from __future__ import annotations
@@ -34,6 +35,13 @@ STAND_THEN_WALK = TeacherSpec(
     "stand_walk",
     switch=Switch(feature_index=21, threshold=1.0, below="humanoid-stand", above="humanoid-walk-upright-terminating"),
 )
+#: The humanoid figures' agent: the ``small-budget-sac`` preset (the one that learns humanoid-stand and trained both
+#: shipped humanoid teachers) with 8 samples of the policy per state in place of its 2, so that the teachers' E-step
+#: weighs more than 2 actions (and learned bounds may reach 1 < log 8); the settings without teachers take the same,
+#: so that each figure compares one update. 8 samples cost about what 2 do here (update_speed.py: 0.36x against
+#: 0.33x of SAC, with a teacher, 1 thread beside two runs), 20 about twice as much (0.60x).
+HUMANOID_PRESET = "small-budget-sac"
+HUMANOID_AGENT = {"n_action_samples": 8}
 HUMANOID_SCALES = {
     "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3),
     "paper": Budget(steps=5_000_000, eval_every=100_000, eval_episodes=10, seeds=10),
@@ -168,8 +176,8 @@ def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: Te
         title=title,
         paper=paper,
         settings=(
-            Setting("no teacher", env_id, preset="small-budget"),
-            Setting(label, env_id, preset="small-budget", teachers=(teacher,)),
+            Setting("no teacher", env_id, preset=HUMANOID_PRESET, agent=HUMANOID_AGENT),
+            Setting(label, env_id, preset=HUMANOID_PRESET, agent=HUMANOID_AGENT, teachers=(teacher,)),
         ),
         grid={**grid, "teacher_epsilon": [0.01, 0.1, 1.0]},
         scales=HUMANOID_SCALES,
@@ -264,11 +272,14 @@ _add(
         paper="Humanoid domain, agents choosing teachers: learned epsilon_teacher,i(o) (blue) against the handcrafted "
         "switching teacher (green) and no teachers (black), sparse upright, stand and walk rewards.",
         settings=(
-            Setting("no teachers", "mompo/humanoid-walk-v0", preset="small-budget", env_kwargs=SPARSE_WALK),
+            Setting(
+                "no teachers", "mompo/humanoid-walk-v0", preset=HUMANOID_PRESET, agent=HUMANOID_AGENT, env_kwargs=SPARSE_WALK
+            ),
             Setting(
                 "handcrafted switching",
                 "mompo/humanoid-walk-v0",
-                preset="small-budget",
+                preset=HUMANOID_PRESET,
+                agent=HUMANOID_AGENT,
                 env_kwargs=SPARSE_WALK,
                 teachers=(STAND_THEN_WALK,),
                 teacher_epsilon=0.1,
@@ -276,7 +287,8 @@ _add(
             Setting(
                 "agent-chosen bounds",
                 "mompo/humanoid-walk-v0",
-                preset="small-budget",
+                preset=HUMANOID_PRESET,
+                agent=HUMANOID_AGENT,
                 env_kwargs=SPARSE_WALK,
                 teachers=(STAND, WALK),
                 teacher_epsilon="learned",
