@@ -86,6 +86,33 @@ _add(
         threshold=800.0,
     )
 )
+#: The small-budget-sac preset (the humanoid's) at point_mass's budget: updates from 1k steps on, one per agent step.
+PRESET_POINT_MASS_AGENT = {"n_action_samples": 8, "learning_starts": 1000, "train_freq": 1}
+_add(
+    Figure(
+        name="point_mass-preset-teachers",
+        title="point_mass origin: the small-budget-sac preset with and without the line teachers",
+        paper="Not a figure of the paper: the point_mass-teachers-speedup comparison on the preset that trained the "
+        "humanoid teachers (its scalar critics, pathwise task step and learned entropy; the teachers keep MO-MPO's "
+        "E-step and fit over 8 samples), at point_mass's budget.",
+        settings=(
+            Setting("no teachers", "mompo/point_mass-origin-v0", preset="small-budget-sac", agent=PRESET_POINT_MASS_AGENT),
+            Setting(
+                "two line teachers",
+                "mompo/point_mass-origin-v0",
+                preset="small-budget-sac",
+                agent=PRESET_POINT_MASS_AGENT,
+                teachers=LINE_TEACHERS,
+                teacher_epsilon=0.1,
+            ),
+        ),
+        scales={
+            "small": Budget(steps=16_000, eval_every=1_000, eval_episodes=5, seeds=5),
+            "paper": Budget(steps=200_000, eval_every=5_000, eval_episodes=10, seeds=10),
+        },
+        threshold=800.0,
+    )
+)
 _add(
     Figure(
         name="point_mass-composition",
