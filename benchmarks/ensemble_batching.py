@@ -34,7 +34,12 @@ def batched_forward(ensemble: CriticEnsemble, features: th.Tensor, actions: th.T
     layers = [[*member.torso, member.logits] for member in members]
     hidden: th.Tensor | None = None
     for index, module in enumerate(layers[0]):
-        if not isinstance(module, nn.Linear):
+        if isinstance(module, nn.LayerNorm):  # each member's own affine: [C, 1, H]
+            assert hidden is not None
+            weight = th.stack([member[index].weight for member in layers]).unsqueeze(1)
+            bias = th.stack([member[index].bias for member in layers]).unsqueeze(1)
+            hidden = F.layer_norm(hidden, module.normalized_shape, eps=module.eps) * weight + bias
+        elif not isinstance(module, nn.Linear):  # activations
             hidden = module(hidden)
         elif hidden is None:  # the same input for every member: one product with the concatenated weights
             weight = th.cat([member[index].weight for member in layers], dim=0)

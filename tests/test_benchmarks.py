@@ -9,6 +9,7 @@ import torch as th
 from helpers import small_model
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import ensemble_batching  # noqa: E402
 import update_phases  # noqa: E402
 
 
@@ -29,3 +30,23 @@ def test_update_phases_times_every_part_of_the_real_update():
     assert set(timers.current) == set(update_phases.PHASES)
     assert all(value > 0 for value in timers.current.values()), dict(timers.current)
     assert th.Tensor.backward is backward and th.nn.utils.clip_grad_norm_ is clip
+
+
+def test_ensemble_batching_compares_the_same_function():
+    """The batched pass it times is the ensemble's own output and gradient (both torsos, N samples per state)."""
+    from mompo_sb3.policies import CriticEnsemble, DistributionalCritic
+
+    th.manual_seed(0)
+    for torso in ("relu", "layernorm"):
+        ensemble = CriticEnsemble([DistributionalCritic(5, 3, [16, 8], 2, 7, torso=torso) for _ in range(3)])
+        with th.no_grad():  # members' LayerNorms told apart (they start alike)
+            for parameter in ensemble.parameters():
+                parameter.add_(0.1 * th.randn_like(parameter))
+        features, actions = th.randn(4, 5), th.randn(6, 4, 3) * 2  # actions beyond [-1, 1]: clipped by both
+        reference = ensemble(features.expand(6, 4, 5), actions)
+        batched = ensemble_batching.batched_forward(ensemble, features.expand(6, 4, 5), actions)
+        assert batched.shape == reference.shape == (6, 4, 3 * 2, 7)
+        th.testing.assert_close(batched, reference, rtol=1e-5, atol=1e-6)
+        grads = [th.autograd.grad(out.square().sum(), list(ensemble.parameters())) for out in (reference, batched)]
+        for ours, theirs in zip(*grads, strict=True):
+            th.testing.assert_close(ours, theirs, rtol=1e-4, atol=1e-6)
