@@ -55,6 +55,15 @@ def _add(figure: Figure) -> None:
     FIGURES[figure.name] = figure
 
 
+def _with_and_without_line_teachers(agent: dict, preset: str | None = None) -> tuple[Setting, Setting]:
+    """point_mass origin without teachers, and with the two shipped line teachers at epsilon_teacher = 0.1."""
+    env_id = "mompo/point_mass-origin-v0"
+    return (
+        Setting("no teachers", env_id, preset=preset, agent=agent),
+        Setting("two line teachers", env_id, preset=preset, agent=agent, teachers=LINE_TEACHERS, teacher_epsilon=0.1),
+    )
+
+
 _add(
     Figure(
         name="point_mass-teachers-speedup",
@@ -62,14 +71,7 @@ _add(
         paper="Point mass domain, learning-curve figure: target (0, 0), no teachers vs the x = 0 and y = 0 "
         "teachers both active with epsilon_teacher = 0.1 (5 seeds); the teachers speed up learning.",
         settings=(
-            Setting("no teachers", "mompo/point_mass-origin-v0", agent=POINT_MASS_AGENT),
-            Setting(
-                "two line teachers",
-                "mompo/point_mass-origin-v0",
-                agent=POINT_MASS_AGENT,
-                teachers=LINE_TEACHERS,
-                teacher_epsilon=0.1,
-            ),
+            *_with_and_without_line_teachers(POINT_MASS_AGENT),
             Setting("SAC", "mompo/point_mass-origin-v0", algo="sac", agent={"learning_starts": 1000}),
             Setting(
                 "two line teachers, off-axis stddev x10",
@@ -95,17 +97,7 @@ _add(
         paper="Not a figure of the paper: the point_mass-teachers-speedup comparison on the preset that trained the "
         "humanoid teachers (its scalar critics, pathwise task step and learned entropy; the teachers keep MO-MPO's "
         "E-step and fit over 8 samples), at point_mass's budget.",
-        settings=(
-            Setting("no teachers", "mompo/point_mass-origin-v0", preset="small-budget-sac", agent=PRESET_POINT_MASS_AGENT),
-            Setting(
-                "two line teachers",
-                "mompo/point_mass-origin-v0",
-                preset="small-budget-sac",
-                agent=PRESET_POINT_MASS_AGENT,
-                teachers=LINE_TEACHERS,
-                teacher_epsilon=0.1,
-            ),
-        ),
+        settings=_with_and_without_line_teachers(PRESET_POINT_MASS_AGENT, preset="small-budget-sac"),
         scales={
             "small": Budget(steps=16_000, eval_every=1_000, eval_episodes=5, seeds=5),
             "paper": Budget(steps=200_000, eval_every=5_000, eval_episodes=10, seeds=10),
