@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import dataclasses
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import torch as th
 import torch.nn.functional as F
@@ -22,7 +24,8 @@ from torch import nn
 from mompo_sb3 import cli
 from mompo_sb3.policies import CriticEnsemble, DistributionalCritic
 
-OBS_DIM, ACT_DIM = 67, 21
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from update_speed import ACT_DIM, OBS_DIM  # noqa: E402  (humanoid dimensions, as the update benchmarks use)
 
 
 def batched_forward(ensemble: CriticEnsemble, features: th.Tensor, actions: th.Tensor) -> th.Tensor:

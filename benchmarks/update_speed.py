@@ -138,10 +138,10 @@ def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
     return {**SAC_UPDATE_KWARGS, "policy_kwargs": {**SAC_UPDATE_KWARGS["policy_kwargs"], **policy_kwargs}}
 
 
-#: Levers on the small-budget-sac preset: running observation normalisation; run 28's SimBa critic (a state
-#: encoder of 2 residual LayerNorm blocks, width 256, expansion 4, and a 256 head per action); a lighter one.
+#: Levers on the small-budget-sac preset: more action samples (8: the humanoid figures'; 20), running observation
+#: normalisation, run 28's SimBa critic (a state encoder of 2 residual LayerNorm blocks, width 256, expansion 4,
+#: and a 256 head per action) and a lighter one (1 block, expansion 2).
 SAC_PRESET_LEVERS = {
-    # the humanoid figures' teacher settings: 20 action samples for the teachers' E-step (and the bootstrap)
     "small-budget-sac-n20": {**SAC_UPDATE_KWARGS, "n_action_samples": 20},
     "small-budget-sac-n8": {**SAC_UPDATE_KWARGS, "n_action_samples": 8},
     "small-budget-sac-obsnorm": _on_sac_preset(normalize_observations=True),

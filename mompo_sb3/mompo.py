@@ -463,17 +463,16 @@ class MOMPO(OffPolicyAlgorithm):
         self.actor = self.policy.actor
         self.critic = self.policy.critic
         self.critic_target = self.policy.critic_target
-        # Running statistics (BatchNorm) of each online/target pair: copied at target updates, as SAC and TD3 do.
-        pairs = [
-            (get_parameters_by_name(online, ["running_"]), get_parameters_by_name(target, ["running_"]))
-            for online, target in self.policy.online_target_pairs()
-        ]
-        self._batch_norm_stats = [(online, target) for online, target in pairs if online]
-        # Every online/target parameter pair, in order, for the foreach target update (gathered once here, not
-        # per update; loading and .to() keep the parameter objects).
+        # One pass over the online/target pairs: their running statistics (BatchNorm), copied at target updates as
+        # SAC and TD3 do, and every parameter pair, in order, for the foreach target update (gathered once here,
+        # not per update; loading and .to() keep the parameter objects).
+        self._batch_norm_stats = []
         online_params: list[th.Tensor] = []
         target_params: list[th.Tensor] = []
         for online, target in self.policy.online_target_pairs():
+            online_stats = get_parameters_by_name(online, ["running_"])
+            if online_stats:
+                self._batch_norm_stats.append((online_stats, get_parameters_by_name(target, ["running_"])))
             online_list, target_list = list(online.parameters()), list(target.parameters())
             if len(online_list) != len(target_list):
                 raise ValueError(
