@@ -48,6 +48,12 @@ HUMANOID_SCALES = {
 }
 SPARSITY = {"env.stand_margin": [0.35, 0.0], "env.upright_margin": [1.9, 0.0]}
 
+
+def _humanoid(label: str, env_id: str, **kwargs) -> Setting:
+    """A humanoid figure's setting: :data:`HUMANOID_PRESET` with :data:`HUMANOID_AGENT` (the same update in every one)."""
+    return Setting(label, env_id, preset=HUMANOID_PRESET, agent=HUMANOID_AGENT, **kwargs)
+
+
 FIGURES: dict[str, Figure] = {}
 
 
@@ -195,8 +201,8 @@ def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: Te
         title=title,
         paper=paper,
         settings=(
-            Setting("no teacher", env_id, preset=HUMANOID_PRESET, agent=HUMANOID_AGENT),
-            Setting(label, env_id, preset=HUMANOID_PRESET, agent=HUMANOID_AGENT, teachers=(teacher,)),
+            _humanoid("no teacher", env_id),
+            _humanoid(label, env_id, teachers=(teacher,)),
         ),
         grid={**grid, "teacher_epsilon": [0.01, 0.1, 1.0]},
         scales=HUMANOID_SCALES,
@@ -291,27 +297,21 @@ _add(
         paper="Humanoid domain, agents choosing teachers: learned epsilon_teacher,i(o) (blue) against the handcrafted "
         "switching teacher (green) and no teachers (black), sparse upright, stand and walk rewards.",
         settings=(
-            Setting(
-                "no teachers", "mompo/humanoid-walk-v0", preset=HUMANOID_PRESET, agent=HUMANOID_AGENT, env_kwargs=SPARSE_WALK
-            ),
-            Setting(
+            _humanoid("no teachers", "mompo/humanoid-walk-v0", env_kwargs=SPARSE_WALK),
+            _humanoid(
                 "handcrafted switching",
                 "mompo/humanoid-walk-v0",
-                preset=HUMANOID_PRESET,
-                agent=HUMANOID_AGENT,
                 env_kwargs=SPARSE_WALK,
                 teachers=(STAND_THEN_WALK,),
                 teacher_epsilon=0.1,
-            ),  # fmt: skip
-            Setting(
+            ),
+            _humanoid(
                 "agent-chosen bounds",
                 "mompo/humanoid-walk-v0",
-                preset=HUMANOID_PRESET,
-                agent=HUMANOID_AGENT,
                 env_kwargs=SPARSE_WALK,
                 teachers=(STAND, WALK),
                 teacher_epsilon="learned",
-            ),  # fmt: skip
+            ),
         ),
         scales=HUMANOID_SCALES,
         measures=("learned_epsilon",),
