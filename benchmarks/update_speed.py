@@ -24,7 +24,9 @@ task's step from the pathwise term alone, learned entropy in the step and the ta
 penalty), ``sac-style-n4`` the same with 4 action samples; ``sac-networks`` is run 25's (run 23's with
 ReLU torsos and SAC's actor heads), ``small-budget-sac`` the preset of that name, run 26's (that with the
 current policy's 2 samples as the bootstrap: SAC's update inside MOMPO).
-``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch).
+``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch). ``--sac-networks sb3``
+pairs with SB3's SAC at its default sizes (256x256 actor and critics, the ``small-budget-sac`` preset's own)
+in place of the paper's.
 """
 
 from __future__ import annotations
@@ -131,6 +133,16 @@ class Args:
             "help": "the frozen Gaussian teacher objective (--no-teacher: the task and the action penalty only, as learning from scratch)"
         },
     )
+    sac_networks: str = dataclasses.field(
+        default="paper",
+        metadata={
+            "choices": ["paper", "sb3"],
+            "help": (
+                "the SAC baseline's networks: the paper's sizes (policy 256x3, critics 512-512-256) or SB3's defaults "
+                "(256x256 for both: the small-budget-sac preset's own sizes)"
+            ),
+        },
+    )
 
 
 def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
@@ -165,7 +177,9 @@ def main() -> None:
         tune_allocator()
     rng = np.random.default_rng(0)
     env = ShapeEnv()
-    net_arch = dict(pi=[256, 256, 256], qf=[512, 512, 256])
+    net_arch = (
+        dict(pi=[256, 256, 256], qf=[512, 512, 256]) if args.sac_networks == "paper" else dict(pi=[256, 256], qf=[256, 256])
+    )
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
     settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16_target=True, compile_target=False)}
     lean_encoder = {"critic_encoder": {"width": 256, "blocks": 2, "expansion": 2}}
@@ -226,7 +240,8 @@ def main() -> None:
             print(f"{name:<18}", " ".join(f"{1000 * v:5.1f}" for v in values))
     print(
         f"allocator={args.allocator} threads={args.threads} batch=256 (b128: 128) N=20 (n10/lean: 10) obs={OBS_DIM} act={ACT_DIM} "
-        f"objectives: task + action penalty{' + a frozen Gaussian teacher' if args.teacher else ''} "
+        f"objectives: task + action penalty{' + a frozen Gaussian teacher' if args.teacher else ''}; "
+        f"SAC networks: {args.sac_networks} {net_arch} "
         f"({args.rounds} rounds x {args.updates} updates; ms: median; ratio: median of paired ratios [min, max])"
     )
     print(f"{'update':<24}{'ms/update':>10}{'ratio vs SAC':>14}")
