@@ -239,7 +239,7 @@ def main() -> None:
         for name, values in times.items():
             print(f"{name:<18}", " ".join(f"{1000 * v:5.1f}" for v in values))
     print(
-        f"allocator={args.allocator} threads={args.threads} batch=256 (b128: 128) N=20 (n10/lean: 10) obs={OBS_DIM} act={ACT_DIM} "
+        f"allocator={args.allocator} threads={args.threads} batch=256 (b128: 128) N: MOMPO 20, presets their own (small-budget-sac 2, n10/lean 10) obs={OBS_DIM} act={ACT_DIM} "
         f"objectives: task + action penalty{' + a frozen Gaussian teacher' if args.teacher else ''}; "
         f"SAC networks: {args.sac_networks} {net_arch} "
         f"({args.rounds} rounds x {args.updates} updates; ms: median; ratio: median of paired ratios [min, max])"
