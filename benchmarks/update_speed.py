@@ -23,7 +23,10 @@ is not measured; ``small-budget-reparam`` adds the pathwise task term (``reparam
 task's step from the pathwise term alone, learned entropy in the step and the target; no action
 penalty), ``sac-style-n4`` the same with 4 action samples; ``sac-networks`` is run 25's (run 23's with
 ReLU torsos and SAC's actor heads), ``small-budget-sac`` the preset of that name, run 26's (that with the
-current policy's 2 samples as the bootstrap: SAC's update inside MOMPO).
+current policy's 2 samples as the bootstrap: SAC's update inside MOMPO). The presets' bf16 options are
+``"auto"`` (bf16 where the CPU has it natively: AVX512-BF16 or AMX; the header says which);
+``small-budget-sac-bf16`` forces bf16 on, ``small-budget-sac-fp32-compiled`` off, ``small-budget-sac-fp32``
+off and eager.
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch). ``--sac-networks sb3``
 pairs with SB3's SAC at its default sizes (256x256 actor and critics, the ``small-budget-sac`` preset's own)
 in place of the paper's.
@@ -46,7 +49,7 @@ from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
 from mompo_sb3.presets import SAC_UPDATE_KWARGS
-from mompo_sb3.runtime import SPEED_VARIANTS, tune_allocator
+from mompo_sb3.runtime import SPEED_VARIANTS, native_bf16, tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
 #: humanoid run 23's configuration over the small-budget preset (docs/results/humanoid-stand/scripts/run23.sh)
@@ -208,6 +211,11 @@ def main() -> None:
         "sac-networks": SAC_NETWORKS,
         # run 26's, the small-budget-sac preset: and SAC's bootstrap (2 samples of the current policy at s')
         "small-budget-sac": SAC_UPDATE_KWARGS,
+        # the preset's bf16 forced on (its setting before "auto"; emulated, slow, on CPUs without native bf16),
+        # forced off (compiled), and fp32 eager
+        "small-budget-sac-bf16": {**SAC_UPDATE_KWARGS, "bf16_target": True, "bf16_critic": True},
+        "small-budget-sac-fp32-compiled": {**SAC_UPDATE_KWARGS, "bf16_target": False, "bf16_critic": False},
+        "small-budget-sac-fp32": {**SAC_UPDATE_KWARGS, "bf16_target": False, "bf16_critic": False, "compile_update": False},
         **SAC_PRESET_LEVERS,
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
@@ -241,7 +249,8 @@ def main() -> None:
     print(
         f"allocator={args.allocator} threads={args.threads} batch=256 (b128: 128) N: MOMPO 20, presets their own (small-budget-sac 2, n10/lean 10) obs={OBS_DIM} act={ACT_DIM} "
         f"objectives: task + action penalty{' + a frozen Gaussian teacher' if args.teacher else ''}; "
-        f"SAC networks: {args.sac_networks} {net_arch} "
+        f"SAC networks: {args.sac_networks} {net_arch}; CPU {th.backends.cpu.get_cpu_capability()}, "
+        f"native bf16: {'yes' if native_bf16('cpu') else 'no (bf16 emulated)'} "
         f"({args.rounds} rounds x {args.updates} updates; ms: median; ratio: median of paired ratios [min, max])"
     )
     print(f"{'update':<24}{'ms/update':>10}{'ratio vs SAC':>14}")

@@ -150,11 +150,16 @@ class MOMPO(OffPolicyAlgorithm):
     :param bf16_target: evaluate the target critic over the B·N sampled pairs with bfloat16
         matrix products (a bf16 snapshot of the target, refreshed at each target update; fp32
         activations). Several times faster on CPUs with AMX; see docs/benchmarks.md for its
-        measured effect on learning.
+        measured effect on learning. ``"auto"``: bf16 where the device has it natively
+        (:func:`mompo_sb3.runtime.native_bf16`: AVX512-BF16/AMX CPUs, bf16 GPUs), fp32 elsewhere, decided
+        again when a saved model is loaded; ``True`` on a device that emulates bf16 (AVX2-only CPUs:
+        ~10x slower than fp32) warns. The effective setting is ``model.bf16_target``, the request
+        ``model.bf16_target_request``.
     :param bf16_critic: run the online critic's forward and backward (batch B) under bfloat16
         autocast: matrix products in bf16, fp32 master weights, optimizer and loss. About 2x
         faster critic training on CPUs with AMX (and GPUs with bf16); see docs/benchmarks.md for
-        its measured effect on learning. The policy, the E-step and the M-step stay fp32.
+        its measured effect on learning. The policy, the E-step and the M-step stay fp32. Accepts
+        ``"auto"`` as ``bf16_target`` does (effective: ``model.bf16_critic``).
     :param flush_denormal: run updates with ``torch.set_flush_denormal(True)`` (denormal
         floats, common in ELU tails and Adam's moments, are very slow on x86 CPUs); set back
         to False when ``train`` returns. No effect where unsupported.
@@ -226,8 +231,8 @@ class MOMPO(OffPolicyAlgorithm):
         n_atoms: int = 51,
         target_update_period: int = 100,
         max_grad_norm: float = 40.0,
-        bf16_target: bool = False,
-        bf16_critic: bool = False,
+        bf16_target: bool | str = False,
+        bf16_critic: bool | str = False,
         compile_target: bool = True,
         compile_update: bool = False,
         flush_denormal: bool = True,
@@ -280,8 +285,11 @@ class MOMPO(OffPolicyAlgorithm):
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
         self.target_update_period = int(target_update_period)
         self.max_grad_norm = float(max_grad_norm)
-        self.bf16_target = bool(bf16_target)
-        self.bf16_critic = bool(bf16_critic)
+        # What was asked (True, False or "auto"); the effective flags self.bf16_target / self.bf16_critic
+        # are resolved for the device in _setup_model (again at load: a model moves between machines).
+        self.bf16_target_request = runtime.check_bf16_option(bf16_target, "bf16_target")
+        self.bf16_critic_request = runtime.check_bf16_option(bf16_critic, "bf16_critic")
+        self.bf16_target = self.bf16_critic = False
         self.compile_target = bool(compile_target)
         self.compile_update = bool(compile_update)
         self.flush_denormal = bool(flush_denormal)
@@ -418,6 +426,11 @@ class MOMPO(OffPolicyAlgorithm):
 
     def _setup_model(self) -> None:
         self._validate()
+        # Models saved before the "auto" option hold only the effective flags: those are their requests.
+        for name in ("bf16_target", "bf16_critic"):
+            request = getattr(self, f"{name}_request", getattr(self, name))
+            setattr(self, f"{name}_request", request)
+            setattr(self, name, runtime.resolve_bf16(request, self.device, name))
         if self.tune_allocator:
             runtime.tune_allocator()
         if self.n_vector_rewards and self.replay_buffer_class is None:
@@ -718,6 +731,9 @@ class MOMPO(OffPolicyAlgorithm):
 
     @classmethod
     def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False, force_reset=True, **kwargs):
+        for name in ("bf16_target", "bf16_critic"):  # a new request (True, False, "auto"), resolved for this device
+            if name in kwargs:
+                kwargs[f"{name}_request"] = runtime.check_bf16_option(kwargs.pop(name), name)
         model = super().load(
             path, env=env, device=device, custom_objects=custom_objects, print_system_info=print_system_info,
             force_reset=force_reset, **kwargs,

@@ -12,7 +12,7 @@ suite's environments) and its effect is measured in ``docs/benchmarks.md``:
 | critic that encodes the state once | ``policy_kwargs.critic_encoder`` (2 residual LayerNorm blocks, width 256), head ``qf=[256]`` | the B x N target pairs cost a small head each |
 | replay ratio | ``train_freq=2``: one update per 2 agent steps (0.25 per control step with action repeat 2), what 2 cores afford for 1M control steps in 2 hours | |
 | action repeat | env ``action_repeat=2`` | half the decisions per episode |
-| speed | ``bf16_target``, ``bf16_critic``, ``compile_update`` | the update's cost |
+| speed | ``bf16_target="auto"``, ``bf16_critic="auto"`` (bf16 where the CPU has it natively, fp32 elsewhere), ``compile_update`` | the update's cost |
 
 ``small-budget-sac`` keeps that budget (replay ratio, action repeat, speed options) and takes the
 task's policy step and critic from SAC (humanoid run 26, the configuration that learns
@@ -100,7 +100,7 @@ PRESETS: dict[str, Preset] = {
     "small-budget": Preset(
         "small-budget",
         "Humanoid on two CPU cores: normalised observations, a state-encoding residual critic with a fitted "
-        "support, one update per agent step, action repeat 2, the fast bf16/compiled update.",
+        "support, one update per 2 agent steps, action repeat 2, the fast (bf16 where native, compiled) update.",
         kwargs=_SMALL_BUDGET_KWARGS,
         env_kwargs={"action_repeat": 2},
         fit_support=True,

@@ -20,21 +20,65 @@ import sys
 import warnings
 from collections.abc import Callable
 
+import numpy as np
 import torch as th
 
 # mallopt(3) parameters (glibc's malloc.h).
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 
-#: The three speed options of :class:`~mompo_sb3.MOMPO` together (docs/benchmarks.md).
-FAST_OPTIONS = {"bf16_target": True, "bf16_critic": True, "compile_update": True}
-#: Named steps from the paper's fp32 update to FAST_OPTIONS, as the benchmarks compare them.
+#: The three speed options of :class:`~mompo_sb3.MOMPO` together (docs/benchmarks.md): bf16 where the
+#: device computes it natively (``"auto"``: :func:`native_bf16`), fp32 elsewhere, and the compiled update.
+FAST_OPTIONS = {"bf16_target": "auto", "bf16_critic": "auto", "compile_update": True}
+#: Named steps from the paper's fp32 update to the fast one, as the benchmarks compare them (bf16 forced on).
 SPEED_VARIANTS = {
     "fp32": {},
     "bf16-target": {"bf16_target": True},
     "bf16-all": {"bf16_target": True, "bf16_critic": True},
-    "bf16-all-compiled": FAST_OPTIONS,
+    "bf16-all-compiled": {"bf16_target": True, "bf16_critic": True, "compile_update": True},
 }
+
+
+def native_bf16(device: th.device | str = "cpu") -> bool:
+    """Whether ``device`` computes bfloat16 matrix products natively (fast).
+
+    CUDA: ``torch.cuda.is_bf16_supported()``. CPU: AVX512-BF16 or AMX (Intel Sapphire Rapids and
+    later, AMD Zen 4 and later). Elsewhere (AVX2-only x86 CPUs, ARM, MPS) False: there PyTorch emulates
+    bf16, and the bf16 update measured ~10x slower than fp32 on an AVX2-only AMD EPYC (docs/benchmarks.md).
+    """
+    device = th.device(device)
+    if device.type == "cuda":
+        return bool(th.cuda.is_available() and th.cuda.is_bf16_supported())
+    if device.type != "cpu":
+        return False
+    checks = [getattr(th.cpu, name, None) for name in ("_is_avx512_bf16_supported", "_is_amx_tile_supported")]
+    return any(bool(check()) for check in checks if check is not None)
+
+
+def check_bf16_option(value: object, name: str) -> bool | str:
+    """``value`` as a ``bf16_*`` option (True, False or ``"auto"``); anything else is a ValueError naming it."""
+    if isinstance(value, str) and value == "auto":
+        return "auto"
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ValueError(f"{name}={value!r} is not allowed; use True, False or 'auto' (bf16 where the device has it natively)")
+
+
+def resolve_bf16(value: object, device: th.device | str, name: str) -> bool:
+    """The effective setting of a ``bf16_*`` option on ``device``: ``"auto"`` is :func:`native_bf16`; ``True``
+    keeps bf16, with a warning where the device emulates it (:func:`check_bf16_option` for bad values)."""
+    value = check_bf16_option(value, name)
+    if value == "auto":
+        return native_bf16(device)
+    if value and not native_bf16(device):
+        where = th.backends.cpu.get_cpu_capability() if th.device(device).type == "cpu" else th.device(device).type
+        warnings.warn(
+            f"{name}=True on a device without native bf16 ({where}): bf16 is emulated there and the update is "
+            f"several times slower than fp32 (about 10x measured on an AVX2-only CPU); {name}='auto' picks fp32 here",
+            stacklevel=3,
+        )
+    return bool(value)
+
 
 #: Allocations up to this size come from the heap, not from fresh mmap pages (glibc's maximum).
 MMAP_THRESHOLD = 32 << 20

@@ -47,7 +47,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 import mompo_envs  # noqa: F401
 from mompo_envs import check_action_repeat
 from mompo_sb3 import MOMPO
-from mompo_sb3.runtime import FAST_OPTIONS
+from mompo_sb3.runtime import FAST_OPTIONS, resolve_bf16
 
 
 def evaluate(model: BaseAlgorithm, env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
@@ -391,6 +391,9 @@ def main(argv: list[str] | None = None) -> dict:
                       train_freq=args.train_freq, **hyper)  # fmt: skip
     if args.fast:  # runtime options only (built lazily at the next update), so a resumed model takes them too
         for option, value in FAST_OPTIONS.items():
+            if option.startswith("bf16_"):  # "auto": bf16 where this machine has it natively
+                setattr(model, f"{option}_request", value)
+                value = resolve_bf16(value, model.device, option)
             setattr(model, option, value)
     if not args.export_only:  # (an export must not overwrite the run's progress.csv, nor a resumed run)
         log_dir = run_dir / f"resumed_at_{model.num_timesteps}" if args.resume and checkpoints else run_dir

@@ -152,3 +152,43 @@ def test_compiled_update_with_learned_bounds_warns_and_runs_eager(tmp_path):
     assert not hasattr(model._update.losses, "active")  # eager
     assert model._update.distributions.active  # the target pass still compiles
     assert np.isfinite(model.logger.name_to_value["train/teacher_0/epsilon"])
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_auto_bf16_follows_the_device_and_is_decided_again_at_load(native, monkeypatch, tmp_path):
+    from mompo_sb3 import runtime
+
+    monkeypatch.setattr(runtime, "native_bf16", lambda device="cpu": native)
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, bf16_target="auto", bf16_critic="auto", **SMALL)
+    assert (model.bf16_target, model.bf16_critic) == (native, native)
+    assert (model.bf16_target_request, model.bf16_critic_request) == ("auto", "auto")
+    model.save(tmp_path / "m.zip")
+    monkeypatch.setattr(runtime, "native_bf16", lambda device="cpu": not native)  # another machine
+    loaded = MOMPO.load(tmp_path / "m.zip")
+    assert (loaded.bf16_target, loaded.bf16_critic) == (not native, not native)
+    assert loaded.bf16_target_request == "auto"
+    off = MOMPO.load(tmp_path / "m.zip", bf16_target=False)  # a new request at load wins over the saved one
+    assert off.bf16_target is False and off.bf16_target_request is False and off.bf16_critic == (not native)
+
+
+def test_forced_bf16_on_a_device_without_it_warns_and_stays_on(monkeypatch):
+    from mompo_sb3 import runtime
+
+    monkeypatch.setattr(runtime, "native_bf16", lambda device="cpu": False)
+    with pytest.warns(UserWarning, match=r"bf16_critic=True on a device without native bf16.*'auto' picks fp32"):
+        model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, bf16_critic=True, **SMALL)
+    assert model.bf16_critic is True and model.bf16_target is False
+
+
+@pytest.mark.parametrize("value", ["yes", 1, None, 0.5])
+def test_a_bad_bf16_option_names_the_value(value):
+    with pytest.raises(ValueError, match=rf"bf16_target={value!r} is not allowed; use True, False or 'auto'"):
+        MOMPO("MlpPolicy", "Pendulum-v1", bf16_target=value, **SMALL)
+
+
+def test_native_bf16_reports_the_cpu_flags():
+    from mompo_sb3.runtime import native_bf16
+
+    flags = th.cpu._is_avx512_bf16_supported() or th.cpu._is_amx_tile_supported()
+    assert native_bf16("cpu") is bool(flags)
+    assert native_bf16(th.device("meta")) is False

@@ -16,6 +16,7 @@ from torch import nn
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic
 from mompo_sb3.presets import PRESETS, build_preset_kwargs
+from mompo_sb3.runtime import native_bf16
 from mompo_sb3.teachers import TeacherLoadError
 
 NETS = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
@@ -204,7 +205,9 @@ def test_small_budget_sac_preset_builds_its_options():
     assert (policy.torso, policy.actor_heads, policy.critic_type, policy.n_critics) == ("relu", "sac", "scalar", 2)
     assert policy.obs_normalizer is None and policy.squash_actions
     assert (model.bootstrap_policy, model.n_action_samples, model.task_fit, model.soft_target) == ("online", 2, False, True)
-    assert model.compile_update and model.bf16_target and model.train_freq.frequency == 2
+    assert model.compile_update and model.train_freq.frequency == 2
+    assert model.bf16_target_request == model.bf16_critic_request == "auto"  # bf16 where the CPU has it natively
+    assert model.bf16_target == model.bf16_critic == native_bf16(model.device)
 
 
 @pytest.mark.slow
