@@ -155,7 +155,7 @@ def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
 
 #: Levers on the small-budget-sac preset: more action samples (8: the humanoid figures'; 20), running observation
 #: normalisation, run 28's SimBa critic (a state encoder of 2 residual LayerNorm blocks, width 256, expansion 4,
-#: and a 256 head per action) and a lighter one (1 block, expansion 2).
+#: and a 256 head per action), a lighter one (1 block, expansion 2) and that with the action at its input.
 SAC_PRESET_LEVERS = {
     "small-budget-sac-n20": {**SAC_UPDATE_KWARGS, "n_action_samples": 20},
     "small-budget-sac-n8": {**SAC_UPDATE_KWARGS, "n_action_samples": 8},
@@ -168,6 +168,12 @@ SAC_PRESET_LEVERS = {
     "small-budget-sac-simba-exp2": _on_sac_preset(
         normalize_observations=True,
         critic_encoder={"width": 256, "blocks": 1, "expansion": 2},
+        net_arch={"pi": [256, 256], "qf": [256]},
+    ),
+    # humanoid run 39's: the same with the action at the encoder's input (SimBa's critic)
+    "small-budget-sac-simba-joint": _on_sac_preset(
+        normalize_observations=True,
+        critic_encoder={"width": 256, "blocks": 1, "expansion": 2, "action_input": "encoder"},
         net_arch={"pi": [256, 256], "qf": [256]},
     ),
 }

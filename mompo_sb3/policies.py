@@ -178,20 +178,24 @@ class EncodedCritic(nn.Module):
 
     def __init__(self, features_dim: int, action_dim: int, head_arch, n_heads: int, n_atoms: int,
                  width: int = 256, blocks: int = 2, expansion: int = 4,
-                 initial_atom: int | None = None) -> None:  # fmt: skip
+                 initial_atom: int | None = None, action_input: str = "head") -> None:  # fmt: skip
         super().__init__()
         if not head_arch:
             raise ValueError("the critic head needs at least one hidden layer (net_arch['qf'])")
         if blocks < 0 or width < 1:
             raise ValueError(f"critic_encoder needs width >= 1 and blocks >= 0, got {width!r}, {blocks!r}")
+        if action_input not in ("head", "encoder"):
+            raise ValueError(f"critic_encoder's action_input must be 'head' or 'encoder', got {action_input!r}")
         self.n_heads, self.n_atoms, self.features_dim = n_heads, n_atoms, features_dim
-        self.embed = nn.Linear(features_dim, width)
+        self.action_input = action_input
+        # "encoder" (SimBa's critic): the action joins the state at the encoder's input, so every block sees it.
+        self.embed = nn.Linear(features_dim + (action_dim if action_input == "encoder" else 0), width)
         nn.init.orthogonal_(self.embed.weight)
         nn.init.zeros_(self.embed.bias)
         self.blocks = nn.Sequential(*[ResidualBlock(width, expansion) for _ in range(blocks)])
         self.encoder_norm = nn.LayerNorm(width)
         self.head_state = nn.Linear(width, head_arch[0])
-        self.head_action = nn.Linear(action_dim, head_arch[0], bias=False)
+        self.head_action = nn.Linear(action_dim, head_arch[0], bias=False) if action_input == "head" else None
         self.head_norm = nn.LayerNorm(head_arch[0])
         layers: list[nn.Module] = []
         for prev, size in zip(head_arch[:-1], head_arch[1:], strict=True):
@@ -203,18 +207,27 @@ class EncodedCritic(nn.Module):
     def encode(self, features: th.Tensor) -> th.Tensor:  # [..., F] -> [..., W]
         return self.encoder_norm(self.blocks(self.embed(features)))
 
-    def head(self, state_part: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """state_part = head_state(z) broadcastable against the action part -> logits [..., R, A]."""
-        hidden = F.elu(self.head_norm(state_part + self.head_action(actions.clamp(-1.0, 1.0))))
+    def head(self, state_part: th.Tensor, actions: th.Tensor | None) -> th.Tensor:
+        """state_part = head_state(z) broadcastable against the action part (none with ``action_input="encoder"``,
+        where z has seen the action) -> logits [..., R, A]."""
+        if self.head_action is not None and actions is not None:
+            state_part = state_part + self.head_action(actions.clamp(-1.0, 1.0))
+        hidden = F.elu(self.head_norm(state_part))
         out = self.logits(self.head_torso(hidden))
         return out.view(*out.shape[:-1], self.n_heads, self.n_atoms)
 
     def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:  # [..., F], [..., D] -> [..., R, A]
+        if self.action_input == "encoder":
+            if features.dim() < actions.dim():  # [B, F] against [N, B, D]
+                features = features.expand(*actions.shape[:-1], features.shape[-1])
+            joint = th.cat([features, actions.clamp(-1.0, 1.0)], dim=-1)
+            return self.head(self.head_state(self.encode(joint)), None)
         return self.head(self.head_state(self.encode(features)), actions)
 
     def forward_samples(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """features [B, F], actions [N, B, D] -> logits [N, B, R, A]: ``forward`` itself, whose state part
-        [B, W] broadcasts over the N actions, so each state is encoded once."""
+        """features [B, F], actions [N, B, D] -> logits [N, B, R, A]: ``forward`` itself. With the action at the
+        head (default) the state part [B, W] broadcasts over the N actions, so each state is encoded once; with
+        ``action_input="encoder"`` each of the B x N pairs runs the whole critic."""
         return self(features, actions)
 
 
@@ -478,7 +491,9 @@ class MOMPOPolicy(BasePolicy):
     :param critic_encoder: ``None`` (default): the paper's critic, an MLP over (state, action).
         A dict ``{"width": 256, "blocks": 2, "expansion": 4}``: an :class:`EncodedCritic`, whose
         state encoder (residual LayerNorm blocks) runs once per state and whose head
-        (``net_arch["qf"]``) runs once per action.
+        (``net_arch["qf"]``) runs once per action. With ``"action_input": "encoder"`` (default
+        ``"head"``) the action joins the state at the encoder's input, as SimBa's critic: every block sees
+        it, and each sampled action runs the whole critic (the cheap-over-N form is lost).
     :param n_critics: 1 (default, the paper's) or more independent critics (a
         :class:`CriticEnsemble`), each trained on the same target; the target and the E-step use,
         per sample, the lowest member Q (clipped double Q, as SAC and TD3 against over-estimation),
@@ -598,7 +613,7 @@ class MOMPOPolicy(BasePolicy):
         self.normalize_observations, self.obs_clip = bool(normalize_observations), float(obs_clip)
         if self.normalize_observations and not isinstance(observation_space, spaces.Box):
             raise ValueError(f"normalize_observations needs a Box observation space, got {type(observation_space).__name__}")
-        allowed_encoder = {"width", "blocks", "expansion"}
+        allowed_encoder = {"width", "blocks", "expansion", "action_input"}
         if critic_encoder is not None and (not isinstance(critic_encoder, dict) or set(critic_encoder) - allowed_encoder):
             raise ValueError(
                 f"critic_encoder must be None or a dict with keys {sorted(allowed_encoder)}, got {critic_encoder!r}"
@@ -697,7 +712,8 @@ class MOMPOPolicy(BasePolicy):
             return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
                                         initial_atom=initial, torso=self.torso)  # fmt: skip
         return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
-                             initial_atom=initial, **{k: int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
+                             initial_atom=initial,
+                             **{k: v if k == "action_input" else int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
 
     # ---------------------------------------------------------------- structure
     def online_target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:

@@ -140,6 +140,41 @@ def test_encoded_critic_over_samples_equals_a_reference_evaluation_per_action():
     th.testing.assert_close(out, critic(features.expand(4, 5, 7), actions), rtol=1e-6, atol=1e-6)
 
 
+def test_encoded_critic_with_the_action_at_the_encoder_input_is_simba_s_critic():
+    """``action_input="encoder"``: logits = head(encode(concat(s, clip(a)))), the action through every block; over N
+    samples each pair runs the whole critic, equal to one pair at a time."""
+    th.manual_seed(0)
+    critic = EncodedCritic(features_dim=7, action_dim=3, head_arch=[16], n_heads=1, n_atoms=1, width=8, blocks=2,
+                           expansion=2, action_input="encoder")  # fmt: skip
+    assert critic.head_action is None and critic.embed.in_features == 10
+    for p in critic.parameters():
+        p.data.normal_(0.0, 0.5)
+    features, actions = th.randn(5, 7), th.randn(4, 5, 3) * 1.5
+    out = critic.forward_samples(features, actions)
+    assert out.shape == (4, 5, 1, 1)
+    for n in range(4):
+        for b in range(5):
+            z = critic.encode(th.cat([features[b : b + 1], actions[n, b : b + 1].clamp(-1, 1)], dim=-1))
+            hidden = th.nn.functional.elu(critic.head_norm(critic.head_state(z)))
+            th.testing.assert_close(out[n, b], critic.logits(critic.head_torso(hidden)).view(1, 1), rtol=1e-5, atol=1e-5)
+    action = (th.rand(5, 3) * 1.6 - 0.8).requires_grad_(True)  # inside the clip: the action's gradient reaches it
+    (grad,) = th.autograd.grad(critic(features, action).sum(), action)
+    assert grad.abs().min() > 0
+
+
+def test_action_input_option_builds_learns_and_round_trips(tmp_path):
+    kwargs = dict(critic_encoder={"width": 16, "blocks": 1, "expansion": 2, "action_input": "encoder"},
+                  net_arch=dict(pi=[16], qf=[16]))  # fmt: skip
+    model = small_model(policy_kwargs=kwargs)
+    assert model.policy.critic.action_input == "encoder"
+    model.learn(200)
+    model.save(tmp_path / "m.zip")
+    loaded = MOMPO.load(tmp_path / "m.zip")
+    assert loaded.policy.critic.action_input == "encoder" and same_params(params_of(model), params_of(loaded))
+    with pytest.raises(ValueError, match=r"action_input must be 'head' or 'encoder', got 'input'"):
+        small_model(policy_kwargs={**kwargs, "critic_encoder": {"width": 16, "action_input": "input"}})
+
+
 def test_bf16_target_of_the_encoded_critic_is_close_to_fp32():
     from mompo_sb3.policies import AutocastCritic
 
