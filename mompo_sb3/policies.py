@@ -557,7 +557,7 @@ class MOMPOPolicy(BasePolicy):
         obs_clip: float = 10.0,
         atom_spacing: str = "linear",
         atom_scale: float = 0.01,
-        critic_encoder: dict[str, int] | None = None,
+        critic_encoder: dict[str, Any] | None = None,
         squash_actions: bool = False,
         n_critics: int = 1,
         critic_type: str = "categorical",
@@ -711,9 +711,11 @@ class MOMPOPolicy(BasePolicy):
         if self.critic_encoder is None:
             return DistributionalCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
                                         initial_atom=initial, torso=self.torso)  # fmt: skip
+        encoder = self.critic_encoder
         return EncodedCritic(features_dim, action_dim, self.net_arch["qf"], self.n_reward_heads, n_outputs,
-                             initial_atom=initial,
-                             **{k: v if k == "action_input" else int(v) for k, v in self.critic_encoder.items()})  # fmt: skip
+                             width=int(encoder.get("width", 256)), blocks=int(encoder.get("blocks", 2)),
+                             expansion=int(encoder.get("expansion", 4)), initial_atom=initial,
+                             action_input=encoder.get("action_input", "head"))  # fmt: skip
 
     # ---------------------------------------------------------------- structure
     def online_target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
