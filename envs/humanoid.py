@@ -127,7 +127,11 @@ class HumanoidEnv(DmControlEnv):
         torso_frame = xmat[self._torso].reshape(3, 3)
         obs[0:21] = self._qpos[7:]
         obs[21] = xpos[self._head, 2]
-        obs[22:34] = ((xpos[self._limbs] - xpos[self._torso]) @ torso_frame).ravel()
+        torso_pos = xpos[self._torso]
+        # One vector-matrix product per limb, as dm_control computes them: bitwise parity on every CPU (a batched
+        # [4, 3] @ [3, 3] matmul rounded 1e-17 differently on an AVX2-only AMD EPYC).
+        for k, limb in enumerate(self._limbs):
+            obs[22 + 3 * k : 25 + 3 * k] = (xpos[limb] - torso_pos).dot(torso_frame)
         obs[34:37] = xmat[self._torso, 6:9]
         obs[37:40] = self._sensordata[self._com_vel]
         obs[40:67] = self._qvel
