@@ -12,6 +12,7 @@ import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.policies import EncodedCritic, ObservationNormalizer
 from mompo_sb3.presets import PRESETS, get_preset
+from mompo_sb3.runtime import native_bf16
 
 ENCODED = dict(
     normalize_observations=True,
@@ -304,7 +305,8 @@ def test_small_budget_preset_builds_its_env_and_fits_the_support():
     assert (model.v_min, model.n_atoms) == (0.0, 101)
     assert model.v_max == pytest.approx(2 / (1 - 0.99))
     assert isinstance(model.critic, EncodedCritic) and model.policy.obs_normalizer is not None
-    assert model.compile_update and model.bf16_target
+    assert model.compile_update and model.bf16_target_request == model.bf16_critic_request == "auto"
+    assert model.bf16_target == model.bf16_critic == native_bf16(model.device)  # bf16 where the CPU has it natively
     atoms = model.policy.atoms
     assert model.policy.atom_spacing == "symlog" and float(atoms[1] - atoms[0]) < 0.01 and float(atoms[-1]) == 200.0
     # overrides win; policy_kwargs merge key by key
@@ -325,7 +327,7 @@ def test_small_budget_preset_outside_the_suite_needs_a_support():
 @pytest.mark.slow
 def test_small_budget_preset_learns_pendulum():
     """The preset's levers together (normaliser, encoded critic, symlog support, bf16 target and
-    critic) learn Pendulum. n-step 1 and lr 3e-4 as in the CI Pendulum check: with the paper's
+    critic where the CPU has native bf16, fp32 elsewhere) learn Pendulum. n-step 1 and lr 3e-4 as in the CI Pendulum check: with the paper's
     n-step 5 and lr 1e-4 (the preset keeps them) MOMPO needs more than 8k steps here (-1396
     measured), with or without the levers; with these two it reached -189 in 8k steps."""
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -337,7 +339,8 @@ def test_small_budget_preset_learns_pendulum():
         compile_update=False, learning_starts=500, batch_size=64, train_freq=1, buffer_size=20_000,
         target_update_period=50, n_action_samples=8,
     )  # fmt: skip
-    assert model.policy.atom_spacing == "symlog" and model.policy.obs_normalizer is not None and model.bf16_critic
+    assert model.policy.atom_spacing == "symlog" and model.policy.obs_normalizer is not None
+    assert model.bf16_critic == native_bf16(model.device)  # the preset as this machine gives it ("auto")
     model.learn(8000)
     mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=5, deterministic=True)
     assert mean_return > -400, mean_return
