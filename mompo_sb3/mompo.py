@@ -39,6 +39,8 @@ SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
 
 #: Which policy's samples at s' the critic's target and the E-step evaluate (``MOMPO(bootstrap_policy=...)``).
 BOOTSTRAP_POLICIES = ("target", "online")
+#: What acts during the ``learning_starts`` warm-up (``MOMPO(warmup_actions=...)``).
+WARMUP_ACTIONS = ("uniform", "policy")
 
 
 class UpdateFunctions(NamedTuple):
@@ -79,7 +81,8 @@ class MOMPO(OffPolicyAlgorithm):
     :param env: the environment (Box action space only) or its Gymnasium id.
     :param learning_rate: Adam learning rate of the policy and the critic (or a schedule).
     :param buffer_size: replay capacity (transitions).
-    :param learning_starts: env steps of uniform random actions before training starts.
+    :param learning_starts: env steps collected before training starts (uniform random actions,
+        or the policy's: ``warmup_actions``).
     :param batch_size: states per gradient step (B).
     :param tau: 1.0 (default): hard target copies every ``target_update_period`` updates;
         < 1: Polyak averaging with this rate every ``target_update_period`` updates instead.
@@ -139,6 +142,11 @@ class MOMPO(OffPolicyAlgorithm):
         the M-step's trust-region reference. ``"online"``: of the current policy (SAC's bootstrap);
         the trust regions are then relative to the current policy and bound nothing across updates,
         so use it with ``task_fit=False`` (the pathwise step alone), where it gives SAC's update.
+    :param warmup_actions: what acts during the ``learning_starts`` warm-up: ``"uniform"`` (default,
+        SB3's: uniform random actions) or ``"policy"`` (samples of the current policy, as after the
+        warm-up). ``"policy"`` is for a model that continues without its replay buffer: it refills the
+        buffer with its own behaviour rather than with random flailing (``teachers/train.py --resume``
+        sets it, with ``learning_starts`` a refill past the loaded steps).
     :param init_temperature: initial value of every temperature (> 0). Adam moves the
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
@@ -224,6 +232,7 @@ class MOMPO(OffPolicyAlgorithm):
         soft_target: bool = False,
         task_fit: bool = True,
         bootstrap_policy: str = "target",
+        warmup_actions: str = "uniform",
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
         v_min: float = -150.0,
@@ -280,6 +289,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.soft_target = soft_target
         self.task_fit = task_fit
         self.bootstrap_policy = bootstrap_policy
+        self.warmup_actions = warmup_actions
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
@@ -360,6 +370,8 @@ class MOMPO(OffPolicyAlgorithm):
                              f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         if self.bootstrap_policy not in BOOTSTRAP_POLICIES:
             raise ValueError(f"bootstrap_policy must be one of {BOOTSTRAP_POLICIES}, got {self.bootstrap_policy!r}")
+        if getattr(self, "warmup_actions", "uniform") not in WARMUP_ACTIONS:
+            raise ValueError(f"warmup_actions must be one of {WARMUP_ACTIONS}, got {self.warmup_actions!r}")
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
@@ -703,6 +715,14 @@ class MOMPO(OffPolicyAlgorithm):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        # warmup_actions="policy": the warm-up (no training before learning_starts) acts with the policy
+        if getattr(self, "warmup_actions", "uniform") == "policy":
+            learning_starts = 0
+        return super()._sample_action(learning_starts, action_noise, n_envs)
 
     def _excluded_save_params(self) -> list[str]:
         return [

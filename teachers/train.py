@@ -366,8 +366,10 @@ def main(argv: list[str] | None = None) -> dict:
         buffer = latest.with_name(latest.stem.replace("teacher_", "teacher_replay_buffer_") + ".pkl")
         if buffer.exists() and not args.export_only:
             model.load_replay_buffer(buffer)
-        elif not args.export_only:  # the model alone: refill the buffer before training again
+        elif not args.export_only:  # the model alone: refill the buffer, with its own policy, before training again
             model.learning_starts = model.num_timesteps + 5000
+            if hasattr(model, "warmup_actions"):  # MOMPO (SB3's SAC would refill with uniform random actions)
+                model.warmup_actions = "policy"
         print(f"resumed from {latest} at {model.num_timesteps} steps")
     elif args.algo == "sac":
         try:

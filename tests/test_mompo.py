@@ -265,3 +265,23 @@ def test_multi_reward_buffer_task_column_equals_sb3_n_step_buffer():
     th.testing.assert_close(a.dones, b.dones)
     th.testing.assert_close(a.next_observations, b.next_observations)
     assert not th.equal(a.rewards[:, 1], a.rewards[:, 0])  # the vector columns are their own streams
+
+
+@pytest.mark.parametrize("warmup", ["uniform", "policy"])
+def test_warmup_actions_uniform_or_the_policy(tmp_path, monkeypatch, warmup):
+    """``warmup_actions``: the ``learning_starts`` warm-up acts with uniform random actions (SB3's) or with the
+    policy's samples; either way no update happens before ``learning_starts``. Saved in the zip."""
+    model = small_model(seed=0, learning_starts=10_000, warmup_actions=warmup)
+    calls = []
+    original = model.action_space.sample
+    monkeypatch.setattr(model.action_space, "sample", lambda *a, **k: calls.append(1) or original(*a, **k))
+    model.learn(100)
+    assert model._n_updates == 0
+    assert len(calls) == (100 if warmup == "uniform" else 0)
+    model.save(tmp_path / "m")
+    assert MOMPO.load(tmp_path / "m").warmup_actions == warmup
+
+
+def test_warmup_actions_refuses_a_bad_value():
+    with pytest.raises(ValueError, match=r"warmup_actions must be one of \('uniform', 'policy'\), got 'random'"):
+        small_model(warmup_actions="random")

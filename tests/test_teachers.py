@@ -371,3 +371,21 @@ def test_train_script_refuses_a_bad_action_repeat(tmp_path, value, capsys):
         main(["point_mass-line-x", "--action-repeat", value, "--runs", str(tmp_path), "--out", str(tmp_path)])
     assert f"--action-repeat must be an integer >= 1 (control steps per action), got {value}" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_train_script_resume_without_a_buffer_refills_with_the_policy(tmp_path):
+    """``--resume`` from a slim checkpoint (no replay buffer): the model continues from its own steps, refills
+    5,000 agent steps before it updates again, and refills them with its policy, not with uniform actions."""
+    from mompo_teachers.train import main
+
+    common = ["point_mass-line-x", "--preset", "small-budget", "--eval-freq", "600", "--checkpoint-freq", "600",
+              "--eval-episodes", "1", "--out", str(tmp_path / "zoo"), "--runs", str(tmp_path / "runs"), "--slim",
+              "--run-name", "r"]  # fmt: skip
+    main([*common, "--steps", "1200"])
+    checkpoints = tmp_path / "runs" / "r" / "checkpoints"
+    assert not list(checkpoints.glob("*replay_buffer*"))
+    record = main([*common, "--steps", "1800", "--resume"])
+    assert record["steps"] == 1800
+    resumed = MOMPO.load(tmp_path / "runs" / "r" / "final_model.zip")
+    assert resumed.warmup_actions == "policy"
+    assert resumed.learning_starts == 600 + 5000  # 1200 control steps = 600 agent steps (action repeat 2)
