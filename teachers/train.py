@@ -419,8 +419,8 @@ def main(argv: list[str] | None = None) -> dict:
             save_replay_buffer=args.preset is None,
         ),  # fmt: skip
     ]
+    previous_wall = 0.0  # wall clock of the run before a --resume (from its eval.csv; preset runs)
     if args.preset is not None:  # its own evaluation log (control steps, wall clock, critic check) replaces EvalCallback
-        previous_wall = 0.0
         eval_csv = run_dir / "eval.csv"
         if args.resume and eval_csv.exists():
             lines = eval_csv.read_text().strip().splitlines()
@@ -458,9 +458,14 @@ def main(argv: list[str] | None = None) -> dict:
         "preset": args.preset,
         "env_kwargs": env_kwargs,
         "chosen": chosen,
+        # the chosen model's own steps ("best" may come from an earlier evaluation than the run's end)
+        "chosen_steps": int(candidates[chosen].num_timesteps) * repeat,
+        "chosen_agent_steps": int(candidates[chosen].num_timesteps),
+        "chosen_updates": int(candidates[chosen]._n_updates),
         "evaluation": results[chosen],
         "all_evaluations": results,
-        "wall_clock_s": round(elapsed, 1),
+        "wall_clock_s": round(elapsed, 1),  # this invocation's
+        "wall_clock_total_s": round(previous_wall + elapsed, 1),  # with the run's time before a --resume
         "threads": args.threads,
         "net_arch": model.policy.net_arch,
         "train_freq": int(getattr(model.train_freq, "frequency", 0)),  # SB3 converts it to a TrainFreq at setup

@@ -389,3 +389,7 @@ def test_train_script_resume_without_a_buffer_refills_with_the_policy(tmp_path):
     resumed = MOMPO.load(tmp_path / "runs" / "r" / "final_model.zip")
     assert resumed.warmup_actions == "policy"
     assert resumed.learning_starts == 600 + 5000  # 1200 control steps = 600 agent steps (action repeat 2)
+    chosen = MOMPO.load(tmp_path / "runs" / "r" / ("final_model.zip" if record["chosen"] == "final" else "best_model.zip"))
+    assert record["chosen_agent_steps"] == chosen.num_timesteps and record["chosen_steps"] == 2 * chosen.num_timesteps
+    assert record["chosen_updates"] == chosen._n_updates
+    assert record["wall_clock_total_s"] > record["wall_clock_s"] > 0  # the first invocation's time is counted
