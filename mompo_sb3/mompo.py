@@ -370,7 +370,7 @@ class MOMPO(OffPolicyAlgorithm):
                              f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         if self.bootstrap_policy not in BOOTSTRAP_POLICIES:
             raise ValueError(f"bootstrap_policy must be one of {BOOTSTRAP_POLICIES}, got {self.bootstrap_policy!r}")
-        if getattr(self, "warmup_actions", "uniform") not in WARMUP_ACTIONS:
+        if self.warmup_actions not in WARMUP_ACTIONS:
             raise ValueError(f"warmup_actions must be one of {WARMUP_ACTIONS}, got {self.warmup_actions!r}")
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
         if self.target_update_period < 1:
@@ -720,7 +720,7 @@ class MOMPO(OffPolicyAlgorithm):
         self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
     ) -> tuple[np.ndarray, np.ndarray]:
         # warmup_actions="policy": the warm-up (no training before learning_starts) acts with the policy
-        if getattr(self, "warmup_actions", "uniform") == "policy":
+        if self.warmup_actions == "policy":  # (__init__ sets it, also for a zip saved before it existed)
             learning_starts = 0
         return super()._sample_action(learning_starts, action_noise, n_envs)
 
