@@ -28,7 +28,7 @@ showcase: $(STAMP)
 	$(PY) examples/showcase.py --out docs/showcase
 
 test: lint
-	$(PY) -m pytest -q -p no:cacheprovider
+	$(PY) -m pytest -q -p no:cacheprovider -n auto --durations=20
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

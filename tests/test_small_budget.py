@@ -332,7 +332,7 @@ def test_small_budget_preset_learns_pendulum():
     measured), with or without the levers; with these two it reached -189 in 8k steps."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    th.set_num_threads(2)
+    th.set_num_threads(1)  # as every CI worker runs (tests/conftest.py); the threshold was checked at 1 thread
     model = MOMPO.preset(
         "small-budget", "MlpPolicy", "Pendulum-v1", v_min=-1700.0, v_max=0.0, seed=0, n_steps=1, learning_rate=3e-4,
         policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64])),
