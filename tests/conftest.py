@@ -1,5 +1,7 @@
 import os
 
+import pytest
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 if os.environ.get("PYTEST_XDIST_WORKER"):
@@ -10,3 +12,14 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     import torch
 
     torch.set_num_threads(1)
+
+
+@pytest.fixture
+def one_torch_thread():
+    """One torch thread for the test, as every CI worker runs; the thread count is restored after."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

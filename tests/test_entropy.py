@@ -167,13 +167,13 @@ def test_soft_target_needs_the_bonus():
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
 def test_tanh_policy_with_the_learned_bonus_learns_pendulum():
     """CI-sized learning check of the humanoid run-15 recipe's policy side (tanh, pathwise step beta 1,
     learned entropy bonus) on Pendulum-v1: >= -300 after 6k steps (-221 measured at seed 0, 1 thread)."""
     import gymnasium as gym
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    th.set_num_threads(1)  # as every CI worker runs (tests/conftest.py); the threshold was checked at 1 thread
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
         v_min=-1500.0, v_max=0.0, learning_rate=3e-4, reparam_weight=1.0, action_penalty_epsilon=None,

@@ -224,9 +224,9 @@ def test_custom_value_objective_is_logged_by_name():
 
 # ------------------------------------------------------------------ learning
 @pytest.mark.slow
+@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
 def test_learns_pendulum():
     """CI-sized learning check: Pendulum-v1 mean return >= -300 after 6k steps."""
-    th.set_num_threads(1)  # as every CI worker runs (tests/conftest.py); the threshold was checked at 1 thread
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
         v_min=-1500.0, v_max=0.0, learning_rate=3e-4, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),

@@ -211,6 +211,7 @@ def test_small_budget_sac_preset_builds_its_options():
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
 def test_small_budget_sac_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-sac`` preset (humanoid run 26's recipe) on Pendulum-v1, with
     smaller networks, one update per step, fp32 and no compilation (on networks this small the speed options cost
@@ -219,7 +220,6 @@ def test_small_budget_sac_preset_learns_pendulum():
     import gymnasium as gym
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    th.set_num_threads(1)  # as every CI worker runs (tests/conftest.py); the threshold was checked at 1 thread
     model = MOMPO.preset(
         "small-budget-sac", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
         compile_update=False, bf16_target=False, bf16_critic=False,

@@ -325,6 +325,7 @@ def test_small_budget_preset_outside_the_suite_needs_a_support():
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
 def test_small_budget_preset_learns_pendulum():
     """The preset's levers together (normaliser, encoded critic, symlog support, bf16 target and
     critic where the CPU has native bf16, fp32 elsewhere) learn Pendulum. n-step 1 and lr 3e-4 as in the CI Pendulum check: with the paper's
@@ -332,7 +333,6 @@ def test_small_budget_preset_learns_pendulum():
     measured), with or without the levers; with these two it reached -189 in 8k steps."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    th.set_num_threads(1)  # as every CI worker runs (tests/conftest.py); the threshold was checked at 1 thread
     model = MOMPO.preset(
         "small-budget", "MlpPolicy", "Pendulum-v1", v_min=-1700.0, v_max=0.0, seed=0, n_steps=1, learning_rate=3e-4,
         policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64])),
