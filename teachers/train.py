@@ -19,8 +19,8 @@ Gaussian with the exact tanh correction). Its entropy bonus does *not* make a po
 teacher indifferent to the force its task does not reward (RESULTS.md, claim 2).
 
 TASK is a suite id without the ``mompo/`` prefix and ``-v0`` suffix. Writes
-``runs/TASK-sSEED/`` (progress.csv, evaluations, checkpoints with replay buffer for
-``--resume``) and, at the end, ``OUT/TASK.zip`` (the best evaluated model) with
+``runs/TASK-sSEED/`` (progress.csv, evaluations, checkpoints with the latest replay buffer for
+``--resume``: ``--buffer``) and, at the end, ``OUT/TASK.zip`` (the best evaluated model) with
 ``OUT/TASK.json`` (command, seed, steps, evaluation figures).
 """
 
@@ -88,6 +88,35 @@ def evaluate(model: BaseAlgorithm, env_id: str, episodes: int, seed: int, env_kw
         result["fraction_within_target"] = float(np.mean(np.asarray(final_distances) <= target))
         result["target_size"] = target
     return result
+
+
+class BufferCheckpoint(CheckpointCallback):
+    """SB3's ``CheckpointCallback``, with the replay buffer written atomically and, with
+    ``keep_buffers="latest"``, only the newest one kept.
+
+    A humanoid buffer pickle is ~650 MB (SB3 pickles the whole 1M capacity); ``--resume`` reads only
+    the buffer of the latest checkpoint, so each older one is deleted once the newer one is complete
+    (written to a temporary name, then renamed: a run killed while writing leaves no partial buffer).
+    """
+
+    def __init__(self, *args: Any, keep_buffers: str = "latest", **kwargs: Any) -> None:
+        kwargs["save_replay_buffer"] = False  # written here instead
+        super().__init__(*args, **kwargs)
+        self.keep_buffers = keep_buffers
+
+    def _on_step(self) -> bool:
+        saving = self.n_calls % self.save_freq == 0
+        result = super()._on_step()
+        if saving and self.keep_buffers != "none" and getattr(self.model, "replay_buffer", None) is not None:
+            newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
+            partial = newest.with_name(newest.stem + ".partial.pkl")
+            self.model.save_replay_buffer(partial)  # type: ignore[attr-defined]
+            partial.replace(newest)
+            if self.keep_buffers == "latest":
+                for older in newest.parent.glob(f"{self.name_prefix}_replay_buffer_*_steps.pkl"):
+                    if older != newest:
+                        older.unlink()
+        return result
 
 
 def slim_teacher_zip(path: Path) -> None:
@@ -288,6 +317,13 @@ def main(argv: list[str] | None = None) -> dict:
         help="ship only what a Teacher needs (data and the actor's weights): no critic, no optimizers",
     )
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the run folder")
+    parser.add_argument(
+        "--buffer",
+        choices=["latest", "all", "none"],
+        default="latest",
+        help="replay buffer saved beside the checkpoints, for --resume: latest (default; the older file is deleted "
+        "once the newer one is written; ~650 MB for the humanoid's 1M capacity), all, or none (a resume refills it)",
+    )
     parser.add_argument("--preset", default=None, help="a MOMPO preset (mompo_sb3.presets.PRESETS), e.g. small-budget")
     parser.add_argument("--run-name", default=None, help="run folder name (default NAME-sSEED, NAME = --name or TASK)")
     parser.add_argument(
@@ -365,7 +401,13 @@ def main(argv: list[str] | None = None) -> dict:
         model: OffPolicyAlgorithm = algo_class.load(latest, env=env)
         buffer = latest.with_name(latest.stem.replace("teacher_", "teacher_replay_buffer_") + ".pkl")
         if buffer.exists() and not args.export_only:
-            model.load_replay_buffer(buffer)
+            try:
+                model.load_replay_buffer(buffer)
+            except Exception as err:  # a truncated or foreign pickle: say which file, and what to do
+                parser.error(
+                    f"--resume: cannot read the replay buffer {buffer} ({type(err).__name__}: {err}); "
+                    "move it away to resume from the model alone (the buffer is then refilled)"
+                )
         elif not args.export_only:  # the model alone: refill the buffer, with its own policy, before training again
             model.learning_starts = model.num_timesteps + 5000
             if hasattr(model, "warmup_actions"):  # MOMPO (SB3's SAC would refill with uniform random actions)
@@ -412,11 +454,11 @@ def main(argv: list[str] | None = None) -> dict:
             deterministic=True,
             verbose=0,
         ),  # fmt: skip
-        CheckpointCallback(
+        BufferCheckpoint(
             max(args.checkpoint_freq // repeat, 1),
             str(run_dir / "checkpoints"),
             name_prefix="teacher",
-            save_replay_buffer=args.preset is None,
+            keep_buffers=args.buffer,
         ),  # fmt: skip
     ]
     previous_wall = 0.0  # wall clock of the run before a --resume (from its eval.csv; preset runs)

@@ -380,7 +380,7 @@ def test_train_script_resume_without_a_buffer_refills_with_the_policy(tmp_path):
 
     common = ["point_mass-line-x", "--preset", "small-budget", "--eval-freq", "600", "--checkpoint-freq", "600",
               "--eval-episodes", "1", "--out", str(tmp_path / "zoo"), "--runs", str(tmp_path / "runs"), "--slim",
-              "--run-name", "r"]  # fmt: skip
+              "--run-name", "r", "--buffer", "none"]  # fmt: skip
     main([*common, "--steps", "1200"])
     checkpoints = tmp_path / "runs" / "r" / "checkpoints"
     assert not list(checkpoints.glob("*replay_buffer*"))
@@ -393,3 +393,32 @@ def test_train_script_resume_without_a_buffer_refills_with_the_policy(tmp_path):
     assert record["chosen_agent_steps"] == chosen.num_timesteps and record["chosen_steps"] == 2 * chosen.num_timesteps
     assert record["chosen_updates"] == chosen._n_updates
     assert record["wall_clock_total_s"] > record["wall_clock_s"] > 0  # the first invocation's time is counted
+
+
+def test_train_script_keeps_the_latest_buffer_and_resumes_with_it(tmp_path, capsys):
+    """The default ``--buffer latest``: each checkpoint's replay buffer replaces the previous one (no partial
+    file left); ``--resume`` continues that buffer instead of refilling it; a corrupt one is a clear error."""
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    from mompo_teachers.train import main
+
+    common = ["point_mass-line-x", "--preset", "small-budget", "--eval-freq", "600", "--checkpoint-freq", "600",
+              "--eval-episodes", "1", "--out", str(tmp_path / "zoo"), "--runs", str(tmp_path / "runs"), "--slim",
+              "--run-name", "r"]  # fmt: skip
+    main([*common, "--steps", "1200"])
+    checkpoints = tmp_path / "runs" / "r" / "checkpoints"
+    assert sorted(p.name for p in checkpoints.glob("*.pkl")) == ["teacher_replay_buffer_600_steps.pkl"]
+    # agent steps: SB3 checkpoints before it stores the step's transition
+    assert load_from_pkl(checkpoints / "teacher_replay_buffer_600_steps.pkl").pos == 599
+    main([*common, "--steps", "1800", "--resume"])
+    assert sorted(p.name for p in checkpoints.glob("*.pkl")) == ["teacher_replay_buffer_900_steps.pkl"]
+    # the loaded buffer continued (a refill would be at 299)
+    assert load_from_pkl(checkpoints / "teacher_replay_buffer_900_steps.pkl").pos == 599 + 299
+    resumed = MOMPO.load(tmp_path / "runs" / "r" / "final_model.zip")
+    assert resumed.learning_starts == 5000 and resumed.warmup_actions == "uniform"  # the preset's: no refill
+
+    (checkpoints / "teacher_replay_buffer_900_steps.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(SystemExit):
+        main([*common, "--steps", "2400", "--resume"])
+    err = capsys.readouterr().err
+    assert "cannot read the replay buffer" in err and "teacher_replay_buffer_900_steps.pkl" in err
