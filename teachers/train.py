@@ -104,11 +104,16 @@ class BufferCheckpoint(CheckpointCallback):
         super().__init__(*args, **kwargs)
         self.keep_buffers = keep_buffers
 
+    @staticmethod
+    def buffer_of(checkpoint: Path, name_prefix: str = "teacher") -> Path:
+        """The replay buffer file beside a checkpoint zip (SB3's naming: PREFIX_replay_buffer_N_steps.pkl)."""
+        return checkpoint.with_name(checkpoint.stem.replace(f"{name_prefix}_", f"{name_prefix}_replay_buffer_", 1) + ".pkl")
+
     def _on_step(self) -> bool:
         saving = self.n_calls % self.save_freq == 0
         result = super()._on_step()
         if saving and self.keep_buffers != "none" and getattr(self.model, "replay_buffer", None) is not None:
-            newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
+            newest = self.buffer_of(Path(self._checkpoint_path(extension="zip")), self.name_prefix)
             partial = newest.with_name(newest.stem + ".partial.pkl")
             self.model.save_replay_buffer(partial)  # type: ignore[attr-defined]
             partial.replace(newest)
@@ -399,7 +404,7 @@ def main(argv: list[str] | None = None) -> dict:
     if (args.resume or args.export_only) and checkpoints:
         latest = checkpoints[-1]
         model: OffPolicyAlgorithm = algo_class.load(latest, env=env)
-        buffer = latest.with_name(latest.stem.replace("teacher_", "teacher_replay_buffer_") + ".pkl")
+        buffer = BufferCheckpoint.buffer_of(latest)
         if buffer.exists() and not args.export_only:
             try:
                 model.load_replay_buffer(buffer)
