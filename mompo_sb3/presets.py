@@ -27,6 +27,15 @@ objectives keep MO-MPO's E-step and weighted fit, each with its own bound, but o
 samples of the current policy: their fit then has no trust region across updates, and learned bounds
 need ``teacher_epsilon_max < log 2``. With teachers, pass ``n_action_samples`` (e.g. 20) beside the
 preset; how well the preset composes teachers is not measured yet.
+
+``small-budget-simba`` is ``small-budget-sac`` with the two levers that took the humanoid off the
+floor sooner and higher (humanoid runs 39, 41 and 42, the shipped stand teacher's command): running
+observation normalisation inside the model, and SimBa's critic for each of the two scalar critics
+(the observation and the action through one residual LayerNorm block of width 256, expansion 2,
+``critic_encoder={"width": 256, "blocks": 1, "expansion": 2, "action_input": "encoder"}``, then a
+256 head), with a 256x256 actor, in fp32 (``bf16_target=False, bf16_critic=False``: the runs were
+measured so; the update costs 2.3-2.6x ``small-budget-sac``'s, ``docs/benchmarks.md``). On humanoid-stand
+it reached 520.4 (seed 0) and 780.3 (seed 1) at 1M control steps (``docs/humanoid.md``).
 """
 
 from __future__ import annotations
@@ -117,6 +126,28 @@ PRESETS: dict[str, Preset] = {
         env_kwargs={"action_repeat": 2},
     ),
 }
+#: humanoid runs 39, 41 and 42's ``--set`` overrides on ``small-budget-sac`` (docs/results/humanoid-stand/scripts/)
+SIMBA_KWARGS: dict[str, Any] = {
+    "policy_kwargs": {
+        "normalize_observations": True,
+        "critic_encoder": {"width": 256, "blocks": 1, "expansion": 2, "action_input": "encoder"},
+        "net_arch": {"pi": [256, 256], "qf": [256]},
+    },
+    "bf16_target": False,
+    "bf16_critic": False,
+}
+_SAC = PRESETS["small-budget-sac"]
+PRESETS["small-budget-simba"] = Preset(
+    "small-budget-simba",
+    "small-budget-sac with observation normalisation and SimBa's critic (the observation and the action through one "
+    "residual LayerNorm block, width 256), fp32: the shipped humanoid-stand teacher's configuration.",
+    kwargs={
+        **_SAC.kwargs,
+        **SIMBA_KWARGS,
+        "policy_kwargs": {**_SAC.kwargs["policy_kwargs"], **SIMBA_KWARGS["policy_kwargs"]},
+    },
+    env_kwargs=_SAC.env_kwargs,
+)
 
 
 def get_preset(name: str) -> Preset:
@@ -172,4 +203,12 @@ def suite_action_repeat(env: Any) -> int | None:
     return int(unwrapped.action_repeat) if isinstance(unwrapped, DmControlEnv) else None
 
 
-__all__ = ["PRESETS", "SAC_UPDATE_KWARGS", "Preset", "build_preset_kwargs", "get_preset", "suite_action_repeat"]
+__all__ = [
+    "PRESETS",
+    "SAC_UPDATE_KWARGS",
+    "SIMBA_KWARGS",
+    "Preset",
+    "build_preset_kwargs",
+    "get_preset",
+    "suite_action_repeat",
+]

@@ -50,3 +50,17 @@ def test_ensemble_batching_compares_the_same_function():
         grads = [th.autograd.grad(out.square().sum(), list(ensemble.parameters())) for out in (reference, batched)]
         for ours, theirs in zip(*grads, strict=True):
             th.testing.assert_close(ours, theirs, rtol=1e-4, atol=1e-6)
+
+
+def test_update_speed_simba_variant_is_the_small_budget_simba_preset():
+    """``update_speed.py``'s ``small-budget-sac-simba-joint`` variant (built on ``small-budget`` as the script builds
+    every preset variant) is the ``small-budget-simba`` preset up to the categorical support its scalar critics
+    do not use: its timings are the preset's."""
+    import update_speed
+
+    from mompo_sb3.presets import build_preset_kwargs
+
+    variant = update_speed.SAC_PRESET_LEVERS["small-budget-sac-simba-joint"]
+    built, _ = build_preset_kwargs("small-budget", "Pendulum-v1", None, {**variant, "v_min": 0.0, "v_max": 200.0})
+    preset, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, {})
+    assert {k: v for k, v in built.items() if k not in {"v_min", "v_max"}} == preset

@@ -198,6 +198,45 @@ def test_small_budget_sac_preset_is_run_26s_command():
     assert PRESETS["small-budget-sac"].env_kwargs == PRESETS["small-budget"].env_kwargs == {"action_repeat": 2}
 
 
+def _teacher_command_overrides(task: str) -> dict:
+    """The ``--set`` overrides in a shipped teacher's recorded command (teachers/zoo/<task>.json)."""
+    import json
+    import shlex
+
+    from mompo_teachers.train import parse_overrides
+
+    record = json.loads((Path(__file__).parents[1] / "teachers/zoo" / f"{task}.json").read_text())
+    words = shlex.split(record["command"])
+    assert words[words.index("--preset") + 1] == "small-budget-sac"
+    return parse_overrides([words[i + 1] for i, word in enumerate(words) if word == "--set"])
+
+
+@pytest.mark.parametrize("source", ["run39.sh", "run41.sh", "run42.sh", "humanoid-stand teacher"])
+def test_small_budget_simba_preset_is_the_stand_teacher_s_command(source):
+    """``small-budget-simba`` is ``small-budget-sac`` with the ``--set`` overrides of humanoid runs 39, 41 and 42 and
+    of the shipped stand teacher's recorded command: one word for the configuration that trained it."""
+    overrides = _teacher_command_overrides("humanoid-stand") if source.endswith("teacher") else run_script_overrides(source)
+    assert overrides  # the recorded command does change the preset
+    recorded, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, overrides)
+    preset, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, {})
+    assert recorded == preset
+    assert PRESETS["small-budget-simba"].env_kwargs == {"action_repeat": 2}
+
+
+def test_small_budget_simba_preset_builds_simba_s_critic_in_fp32():
+    model = MOMPO.preset("small-budget-simba", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000, seed=0)
+    policy = model.policy
+    assert model.get_env().envs[0].unwrapped.action_repeat == 2
+    assert policy.obs_normalizer is not None and (policy.critic_type, policy.n_critics) == ("scalar", 2)
+    members = list(policy.critic.members)
+    assert len(members) == 2 and all(m.action_input == "encoder" and m.embed.in_features == 4 + 2 for m in members)
+    assert model.bf16_target is False and model.bf16_critic is False and model.compile_update
+    # a keyword beside the preset still wins over it
+    other = MOMPO.preset("small-budget-simba", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000,
+                         policy_kwargs={"normalize_observations": False})  # fmt: skip
+    assert other.policy.obs_normalizer is None and other.policy.critic.members[0].action_input == "encoder"
+
+
 def test_small_budget_sac_preset_builds_its_options():
     model = MOMPO.preset("small-budget-sac", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000, seed=0)
     assert model.get_env().envs[0].unwrapped.action_repeat == 2
@@ -226,6 +265,27 @@ def test_small_budget_sac_preset_learns_pendulum():
         policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
     )  # fmt: skip
     assert (model.bootstrap_policy, model.policy.torso, model.policy.actor_heads) == ("online", "relu", "sac")
+    model.learn(6000)
+    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
+    assert mean_return >= -300, mean_return
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
+def test_small_budget_simba_preset_learns_pendulum():
+    """CI-sized learning check of the ``small-budget-simba`` preset (the stand teacher's): its levers as they are
+    (observation normalisation, SimBa's critic with the action at its input, fp32), with a narrower critic and
+    actor, one update per step and no compilation: >= -300 after 6k steps."""
+    import gymnasium as gym
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    model = MOMPO.preset(
+        "small-budget-simba", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
+        compile_update=False,
+        policy_kwargs=dict(critic_encoder={"width": 128, "blocks": 1, "expansion": 2, "action_input": "encoder"},
+                           net_arch=dict(pi=[64, 64], qf=[128])),
+    )  # fmt: skip
+    assert model.policy.obs_normalizer is not None and model.policy.critic.members[0].action_input == "encoder"
     model.learn(6000)
     mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
     assert mean_return >= -300, mean_return
