@@ -48,7 +48,7 @@ from stable_baselines3 import SAC
 from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
-from mompo_sb3.presets import SAC_UPDATE_KWARGS, SIMBA_KWARGS
+from mompo_sb3.presets import PRESETS, SAC_UPDATE_KWARGS
 from mompo_sb3.runtime import SPEED_VARIANTS, native_bf16, tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
@@ -172,10 +172,7 @@ SAC_PRESET_LEVERS = {
     ),
     # humanoid run 39's: the same with the action at the encoder's input (SimBa's critic), fp32: the
     # small-budget-simba preset (its kwargs; the variant keeps its older name)
-    "small-budget-sac-simba-joint": {
-        **_on_sac_preset(**SIMBA_KWARGS["policy_kwargs"]),
-        **{k: v for k, v in SIMBA_KWARGS.items() if k != "policy_kwargs"},
-    },
+    "small-budget-sac-simba-joint": dict(PRESETS["small-budget-simba"].kwargs),
 }
 
 

@@ -104,6 +104,12 @@ SAC_UPDATE_KWARGS: dict[str, Any] = {
     },
 }
 
+
+def _on_top(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``extra``'s settings winning, ``policy_kwargs`` merged key by key."""
+    return {**base, **extra, "policy_kwargs": {**base.get("policy_kwargs", {}), **extra.get("policy_kwargs", {})}}
+
+
 PRESETS: dict[str, Preset] = {
     "paper": Preset("paper", "The paper's settings (MOMPO's defaults)."),
     "small-budget": Preset(
@@ -118,11 +124,7 @@ PRESETS: dict[str, Preset] = {
         "small-budget-sac",
         "small-budget's update budget and action repeat with SAC's critic, networks, bootstrap and task step inside "
         "MOMPO (two scalar ReLU critics, the pathwise soft step alone, learned entropy); teachers keep MO-MPO's fit.",
-        kwargs={
-            **_SMALL_BUDGET_KWARGS,
-            **SAC_UPDATE_KWARGS,
-            "policy_kwargs": {**_SMALL_BUDGET_KWARGS["policy_kwargs"], **SAC_UPDATE_KWARGS["policy_kwargs"]},
-        },
+        kwargs=_on_top(_SMALL_BUDGET_KWARGS, SAC_UPDATE_KWARGS),
         env_kwargs={"action_repeat": 2},
     ),
 }
@@ -141,11 +143,7 @@ PRESETS["small-budget-simba"] = Preset(
     "small-budget-simba",
     "small-budget-sac with observation normalisation and SimBa's critic (the observation and the action through one "
     "residual LayerNorm block, width 256), fp32: the shipped humanoid-stand teacher's configuration.",
-    kwargs={
-        **_SAC.kwargs,
-        **SIMBA_KWARGS,
-        "policy_kwargs": {**_SAC.kwargs["policy_kwargs"], **SIMBA_KWARGS["policy_kwargs"]},
-    },
+    kwargs=_on_top(_SAC.kwargs, SIMBA_KWARGS),
     env_kwargs=_SAC.env_kwargs,
 )
 
