@@ -64,3 +64,18 @@ def test_update_speed_simba_variant_is_the_small_budget_simba_preset():
     built, _ = build_preset_kwargs("small-budget", "Pendulum-v1", None, {**variant, "v_min": 0.0, "v_max": 200.0})
     preset, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, {})
     assert {k: v for k, v in built.items() if k not in {"v_min", "v_max"}} == preset
+
+
+def test_update_speed_one_critic_variant_is_the_simba_preset_with_one_critic():
+    """``small-budget-simba-one-critic`` (humanoid run 44's update) differs from the preset in ``n_critics`` alone."""
+    import update_speed
+
+    from mompo_sb3.presets import PRESETS
+
+    variant = update_speed.SAC_PRESET_LEVERS["small-budget-simba-one-critic"]
+    preset = PRESETS["small-budget-simba"].kwargs
+    assert variant["policy_kwargs"] == {**preset["policy_kwargs"], "n_critics": 1}
+    assert preset["policy_kwargs"]["n_critics"] == 2
+    assert {k: v for k, v in variant.items() if k != "policy_kwargs"} == {
+        k: v for k, v in preset.items() if k != "policy_kwargs"
+    }
