@@ -173,7 +173,7 @@ SAC_PRESET_LEVERS = {
     # humanoid run 39's: the same with the action at the encoder's input (SimBa's critic), fp32: the
     # small-budget-simba preset (its kwargs; the variant keeps its older name)
     "small-budget-sac-simba-joint": dict(PRESETS["small-budget-simba"].kwargs),
-    # humanoid run 44's: that preset with one critic in place of two (SimBa's SAC without clipped double Q)
+    # humanoid runs 43-44's: that preset with one critic in place of two (SimBa's SAC without clipped double Q)
     "small-budget-simba-one-critic": {
         **PRESETS["small-budget-simba"].kwargs,
         "policy_kwargs": {**PRESETS["small-budget-simba"].kwargs["policy_kwargs"], "n_critics": 1},

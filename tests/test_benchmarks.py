@@ -67,7 +67,7 @@ def test_update_speed_simba_variant_is_the_small_budget_simba_preset():
 
 
 def test_update_speed_one_critic_variant_is_the_simba_preset_with_one_critic():
-    """``small-budget-simba-one-critic`` (humanoid run 44's update) differs from the preset in ``n_critics`` alone."""
+    """``small-budget-simba-one-critic`` (humanoid runs 43-44's update) differs from the preset in ``n_critics`` alone."""
     import update_speed
 
     from mompo_sb3.presets import PRESETS
