@@ -48,7 +48,7 @@ from stable_baselines3 import SAC
 from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
-from mompo_sb3.presets import PRESETS, SAC_UPDATE_KWARGS
+from mompo_sb3.presets import PRESETS, SAC_UPDATE_KWARGS, on_top
 from mompo_sb3.runtime import SPEED_VARIANTS, native_bf16, tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
@@ -150,7 +150,7 @@ class Args:
 
 def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
     """The small-budget-sac preset's settings with ``policy_kwargs`` changed."""
-    return {**SAC_UPDATE_KWARGS, "policy_kwargs": {**SAC_UPDATE_KWARGS["policy_kwargs"], **policy_kwargs}}
+    return on_top(SAC_UPDATE_KWARGS, {"policy_kwargs": policy_kwargs})
 
 
 #: Levers on the small-budget-sac preset: more action samples (8: the humanoid figures'; 20), running observation
@@ -174,10 +174,7 @@ SAC_PRESET_LEVERS = {
     # small-budget-simba preset (its kwargs; the variant keeps its older name)
     "small-budget-sac-simba-joint": dict(PRESETS["small-budget-simba"].kwargs),
     # humanoid runs 43-44's: that preset with one critic in place of two (SimBa's SAC without clipped double Q)
-    "small-budget-simba-one-critic": {
-        **PRESETS["small-budget-simba"].kwargs,
-        "policy_kwargs": {**PRESETS["small-budget-simba"].kwargs["policy_kwargs"], "n_critics": 1},
-    },
+    "small-budget-simba-one-critic": on_top(PRESETS["small-budget-simba"].kwargs, {"policy_kwargs": {"n_critics": 1}}),
 }
 
 

@@ -105,7 +105,7 @@ SAC_UPDATE_KWARGS: dict[str, Any] = {
 }
 
 
-def _on_top(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+def on_top(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
     """``base`` with ``extra``'s settings winning, ``policy_kwargs`` merged key by key."""
     return {**base, **extra, "policy_kwargs": {**base.get("policy_kwargs", {}), **extra.get("policy_kwargs", {})}}
 
@@ -124,7 +124,7 @@ PRESETS: dict[str, Preset] = {
         "small-budget-sac",
         "small-budget's update budget and action repeat with SAC's critic, networks, bootstrap and task step inside "
         "MOMPO (two scalar ReLU critics, the pathwise soft step alone, learned entropy); teachers keep MO-MPO's fit.",
-        kwargs=_on_top(_SMALL_BUDGET_KWARGS, SAC_UPDATE_KWARGS),
+        kwargs=on_top(_SMALL_BUDGET_KWARGS, SAC_UPDATE_KWARGS),
         env_kwargs={"action_repeat": 2},
     ),
 }
@@ -143,7 +143,7 @@ PRESETS["small-budget-simba"] = Preset(
     "small-budget-simba",
     "small-budget-sac with observation normalisation and SimBa's critic (the observation and the action through one "
     "residual LayerNorm block, width 256), fp32: the shipped humanoid-stand teacher's configuration.",
-    kwargs=_on_top(_SAC.kwargs, SIMBA_KWARGS),
+    kwargs=on_top(_SAC.kwargs, SIMBA_KWARGS),
     env_kwargs=_SAC.env_kwargs,
 )
 
