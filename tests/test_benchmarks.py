@@ -79,3 +79,28 @@ def test_update_speed_one_critic_variant_is_the_simba_preset_with_one_critic():
     assert {k: v for k, v in variant.items() if k != "policy_kwargs"} == {
         k: v for k, v in preset.items() if k != "policy_kwargs"
     }
+
+
+def test_update_flops_counts_the_products_of_forward_and_backward():
+    """``update_flops.matmul_flops``: a Linear layer's forward is 2 B I O, its backward twice that (the input's and the
+    weight's gradients); MOMPO's real update is counted (the same count twice, and more with a wider critic)."""
+    import update_flops
+
+    layer, inputs = th.nn.Linear(5, 7), th.randn(4, 5, requires_grad=True)
+    assert update_flops.matmul_flops(lambda: layer(inputs)) == 2 * 4 * 5 * 7
+    assert update_flops.matmul_flops(lambda: layer(inputs).sum().backward()) == 3 * 2 * 4 * 5 * 7
+    counts = []
+    for qf in ([16], [16], [64]):
+        model = small_model(seed=0, policy_kwargs={"net_arch": {"pi": [16], "qf": qf}})
+        model.learn(120)
+        counts.append(
+            update_flops.matmul_flops(lambda model=model: model.train(gradient_steps=1, batch_size=model.batch_size))
+        )
+    assert counts[0] == counts[1] > 0
+    assert counts[2] > counts[0]
+
+
+def test_update_flops_rate_is_measured():
+    import update_flops
+
+    assert update_flops.matmul_rate(64, 64, 64, seconds=0.05) > 1e8  # > 0.1 GFLOP/s on any machine this runs on
