@@ -31,13 +31,11 @@ from stable_baselines3 import SAC
 from torch.utils.flop_counter import FlopCounterMode
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import update_speed  # noqa: E402  (its env, buffer filling and variants)
+import update_speed  # noqa: E402  (its env and buffer filling)
+from update_phases import VARIANTS  # noqa: E402  (the preset variants, as update_phases.py builds them)
 
 from mompo_sb3 import MOMPO, cli  # noqa: E402
-from mompo_sb3.presets import SAC_UPDATE_KWARGS  # noqa: E402
 from mompo_sb3.runtime import tune_allocator  # noqa: E402
-
-VARIANTS = {"small-budget-sac": SAC_UPDATE_KWARGS, **update_speed.SAC_PRESET_LEVERS}
 
 
 @dataclasses.dataclass
