@@ -175,6 +175,21 @@ SAC_PRESET_LEVERS = {
     "small-budget-sac-simba-joint": dict(PRESETS["small-budget-simba"].kwargs),
     # humanoid runs 43-44's: that preset with one critic in place of two (SimBa's SAC without clipped double Q)
     "small-budget-simba-one-critic": on_top(PRESETS["small-budget-simba"].kwargs, {"policy_kwargs": {"n_critics": 1}}),
+    # narrower SimBa critics (the preset's block at width 128, expansion 2 or 4, and a 128 or 256 head): the
+    # preset's design at about the matrix-product work of SAC's 256x256 critics
+    **{
+        f"small-budget-simba-w128-e{expansion}-h{head}": on_top(
+            PRESETS["small-budget-simba"].kwargs,
+            {
+                "policy_kwargs": {
+                    "critic_encoder": {"width": 128, "blocks": 1, "expansion": expansion, "action_input": "encoder"},
+                    "net_arch": {"pi": [256, 256], "qf": [head]},
+                }
+            },
+        )
+        for expansion in (2, 4)
+        for head in (128, 256)
+    },
 }
 
 
