@@ -104,3 +104,21 @@ def test_update_flops_rate_is_measured():
     import update_flops
 
     assert update_flops.matmul_rate(64, 64, 64, seconds=0.05) > 1e8  # > 0.1 GFLOP/s on any machine this runs on
+
+
+def test_update_speed_narrow_simba_variant_is_run_46s_command():
+    """``small-budget-simba-w128-e4-h128`` is the update humanoid run 46 trained with: the ``small-budget-simba``
+    preset with run46.sh's ``--set`` overrides (train_freq aside, which the update's cost does not see)."""
+    import update_speed
+    from test_sac_networks import run_script_overrides
+
+    from mompo_sb3.presets import build_preset_kwargs
+
+    overrides = run_script_overrides("run46.sh")
+    assert overrides.pop("train_freq") == 1
+    recorded, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, overrides)
+    variant, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None,
+                                     update_speed.SAC_PRESET_LEVERS["small-budget-simba-w128-e4-h128"])  # fmt: skip
+    assert recorded == variant
+    assert recorded["policy_kwargs"]["critic_encoder"] == {"width": 128, "blocks": 1, "expansion": 4,
+                                                           "action_input": "encoder"}  # fmt: skip
