@@ -2,7 +2,7 @@
 # Run 46: run 45's configuration (the small-budget-simba preset at train_freq=1, seed 0, 2 threads) with a narrower
 # SimBa critic: the residual block at width 128 (expansion 4: 128 -> 512 -> 128, the action at its input) and a 128
 # head, about the matrix-product work of SAC's 256x256 critics (update_speed.py's small-budget-simba-w128-e4-h128:
-# 1.26x SAC's update against the preset's 2.05x, the sixteenth session). The question: does the preset's design at
+# 1.26x SAC's update against the preset's 2.05x, the seventeenth session). The question: does the preset's design at
 # ~SAC's update cost keep run 45's learning, so that 1M control steps fit the 2-hour budget?
 cd /work/main && source .venv/bin/activate && export MUJOCO_GL=egl
 mkdir -p runs
