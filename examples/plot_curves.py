@@ -32,6 +32,10 @@ class Args:
     labels: list[str] | None = None
     published: str | None = dataclasses.field(default=None, metadata={"choices": list(PUBLISHED)})
     title: str = ""
+    legend: str = dataclasses.field(
+        default="steps",
+        metadata={"choices": ["steps", "below"], "help": "the legend inside the steps panel, or below both panels"},
+    )
     out: Path = Path("outputs/curve.png")
 
 
@@ -51,7 +55,9 @@ def main(argv: list[str] | None = None) -> None:
     labels = args.labels or [p.name for p in args.runs]
     if len(labels) != len(args.runs):
         raise SystemExit(f"{len(labels)} labels for {len(args.runs)} runs")
-    fig, (by_steps, by_time) = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    n_lines = len(args.runs) + (len(PUBLISHED[args.published]) if args.published else 0)
+    legend_height = 0.2 * ((n_lines + 1) // 2) + 0.1 if args.legend == "below" else 0.0  # inches, 2 columns
+    fig, (by_steps, by_time) = plt.subplots(1, 2, figsize=(11, 4 + legend_height), sharey=True)
     for path, label in zip(args.runs, labels, strict=True):
         data = read(path)
         if not data:
@@ -67,9 +73,13 @@ def main(argv: list[str] | None = None) -> None:
     by_steps.set_ylabel("evaluation return (deterministic, 10 episodes)")
     for ax in (by_steps, by_time):
         ax.grid(alpha=0.3)
-    by_steps.legend(fontsize=7)
+    if args.legend == "below":  # every line is on the steps panel (the published points too)
+        handles, names = by_steps.get_legend_handles_labels()
+        fig.legend(handles, names, fontsize=7, loc="lower center", ncol=2, frameon=False)
+    else:
+        by_steps.legend(fontsize=7)
     fig.suptitle(args.title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, legend_height / (4 + legend_height), 1, 1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=120)
     print(f"wrote {args.out}")

@@ -36,6 +36,14 @@ observation normalisation inside the model, and SimBa's critic for each of the t
 256 head), with a 256x256 actor, in fp32 (``bf16_target=False, bf16_critic=False``: the runs were
 measured so; the update costs 2.3-2.6x ``small-budget-sac``'s, ``docs/benchmarks.md``). On humanoid-stand
 it reached 520.4 (seed 0) and 780.3 (seed 1) at 1M control steps (``docs/humanoid.md``).
+
+``small-budget-simba-narrow`` is ``small-budget-simba`` with a narrower critic and twice the replay ratio (humanoid
+run 46's command): the residual block at width 128 (expansion 4: 128 -> 512 -> 128, the action at its input) and a
+128 head, about the matrix-product work of SAC's 256x256 critics (1.31 GFLOP per update against the preset's 2.67;
+the update ~1.35x SAC's against 2.16x), with one update per agent step (``train_freq=1``: 0.5 per control step with
+action repeat 2). On humanoid-stand, seed 0, it reached 672.1 at 550k control steps (the first seed-0 run over 600),
+819.1 at 750k and 865.5 at 1M, 3.95 h on 2 cores (``docs/humanoid.md``, run 46; its best model, 869.1 at 950k, is the
+shipped stand teacher); it has been run on one seed.
 """
 
 from __future__ import annotations
@@ -144,6 +152,21 @@ PRESETS["small-budget-simba"] = Preset(
     "small-budget-sac with observation normalisation and SimBa's critic (the observation and the action through one "
     "residual LayerNorm block, width 256), fp32: the shipped humanoid-stand teacher's configuration.",
     kwargs=on_top(_SAC.kwargs, SIMBA_KWARGS),
+    env_kwargs=_SAC.env_kwargs,
+)
+#: humanoid run 46's ``--set`` overrides on ``small-budget-simba`` (docs/results/humanoid-stand/scripts/run46.sh)
+NARROW_SIMBA_KWARGS: dict[str, Any] = {
+    "policy_kwargs": {
+        "critic_encoder": {"width": 128, "blocks": 1, "expansion": 4, "action_input": "encoder"},
+        "net_arch": {"pi": [256, 256], "qf": [128]},
+    },
+    "train_freq": 1,
+}
+PRESETS["small-budget-simba-narrow"] = Preset(
+    "small-budget-simba-narrow",
+    "small-budget-simba with a narrower SimBa critic (the block at width 128, expansion 4, a 128 head: about SAC's "
+    "256x256 critics' work) and one update per agent step (0.5 per control step): humanoid run 46's configuration.",
+    kwargs=on_top(PRESETS["small-budget-simba"].kwargs, NARROW_SIMBA_KWARGS),
     env_kwargs=_SAC.env_kwargs,
 )
 

@@ -22,6 +22,24 @@ def run_example(*args: str, timeout: int = 600) -> str:
     return result.stdout
 
 
+def test_plot_curves_legend_inside_or_below(tmp_path):
+    """Both panels from eval.csv files; ``--legend below`` puts every label (the published points too) under the
+    panels, in a taller figure than the legend inside the steps panel."""
+    import matplotlib.image
+
+    header = "control_steps,agent_steps,updates,wall_s,return_mean,return_std\n"
+    for name, rows in {"a": ["0,0,0,0,5,1", "50000,25000,20000,900,40,9"], "b": ["0,0,0,0,6,1"]}.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "eval.csv").write_text(header + "\n".join(rows) + "\n")
+    heights = {}
+    for legend in ("steps", "below"):
+        out = tmp_path / f"{legend}.png"
+        run_example("examples/plot_curves.py", "--runs", str(tmp_path / "a"), str(tmp_path / "b"), "--labels", "A", "B",
+                    "--published", "humanoid-stand", "--legend", legend, "--out", str(out))  # fmt: skip
+        heights[legend] = matplotlib.image.imread(out).shape[0]
+    assert heights["below"] > heights["steps"]
+
+
 def test_showcase(tmp_path):
     out = run_example("examples/showcase.py", "--out", str(tmp_path), "--frames", "2", "--gif-steps", "0",
                       "--width", "64", "--height", "48")  # fmt: skip

@@ -198,8 +198,8 @@ def test_small_budget_sac_preset_is_run_26s_command():
     assert PRESETS["small-budget-sac"].env_kwargs == PRESETS["small-budget"].env_kwargs == {"action_repeat": 2}
 
 
-def _teacher_command_overrides(task: str) -> dict:
-    """The ``--set`` overrides in a shipped teacher's recorded command (teachers/zoo/<task>.json)."""
+def _teacher_command(task: str) -> tuple[str, dict]:
+    """The preset and the ``--set`` overrides of a shipped teacher's recorded command (teachers/zoo/<task>.json)."""
     import json
     import shlex
 
@@ -207,20 +207,41 @@ def _teacher_command_overrides(task: str) -> dict:
 
     record = json.loads((Path(__file__).parents[1] / "teachers/zoo" / f"{task}.json").read_text())
     words = shlex.split(record["command"])
-    assert words[words.index("--preset") + 1] == "small-budget-sac"
-    return parse_overrides([words[i + 1] for i, word in enumerate(words) if word == "--set"])
+    assert record["preset"] == words[words.index("--preset") + 1]
+    return record["preset"], parse_overrides([words[i + 1] for i, word in enumerate(words) if word == "--set"])
 
 
-@pytest.mark.parametrize("source", ["run39.sh", "run41.sh", "run42.sh", "humanoid-stand teacher"])
-def test_small_budget_simba_preset_is_the_stand_teacher_s_command(source):
-    """``small-budget-simba`` is ``small-budget-sac`` with the ``--set`` overrides of humanoid runs 39, 41 and 42 and
-    of the shipped stand teacher's recorded command: one word for the configuration that trained it."""
-    overrides = _teacher_command_overrides("humanoid-stand") if source.endswith("teacher") else run_script_overrides(source)
+@pytest.mark.parametrize("source", ["run39.sh", "run41.sh", "run42.sh"])
+def test_small_budget_simba_preset_is_runs_39_to_42s_command(source):
+    """``small-budget-simba`` is ``small-budget-sac`` with the ``--set`` overrides of humanoid runs 39, 41 and 42 (run
+    41 trained the stand teacher shipped from the twelfth session to the eighteenth): one word for that configuration."""
+    overrides = run_script_overrides(source)
     assert overrides  # the recorded command does change the preset
     recorded, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, overrides)
     preset, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, {})
     assert recorded == preset
     assert PRESETS["small-budget-simba"].env_kwargs == {"action_repeat": 2}
+
+
+@pytest.mark.parametrize("source", ["run46.sh", "humanoid-stand teacher"])
+def test_small_budget_simba_narrow_preset_is_the_stand_teacher_s_command(source):
+    """``small-budget-simba-narrow`` is ``small-budget-simba`` with the ``--set`` overrides of humanoid run 46
+    (run46.sh) and of the shipped stand teacher's recorded command (run 46's model): one word for the configuration
+    that trained it."""
+    if source.endswith("teacher"):
+        base, overrides = _teacher_command("humanoid-stand")
+        assert base == "small-budget-simba"
+    else:
+        overrides = run_script_overrides(source)
+    assert overrides["train_freq"] == 1 and overrides["policy_kwargs"]
+    recorded, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, overrides)
+    preset, _ = build_preset_kwargs("small-budget-simba-narrow", "Pendulum-v1", None, {})
+    assert recorded == preset
+    assert PRESETS["small-budget-simba-narrow"].env_kwargs == {"action_repeat": 2}
+    model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
+    members = list(model.policy.critic.members)
+    assert len(members) == 2 and all(m.action_input == "encoder" and m.embed.out_features == 128 for m in members)
+    assert model.train_freq.frequency == 1 and model.policy.obs_normalizer is not None
 
 
 def test_small_budget_simba_preset_builds_simba_s_critic_in_fp32():
