@@ -310,3 +310,22 @@ def test_small_budget_simba_preset_learns_pendulum():
     model.learn(6000)
     mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
     assert mean_return >= -300, mean_return
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
+def test_small_budget_simba_narrow_preset_learns_pendulum():
+    """CI-sized learning check of the ``small-budget-simba-narrow`` preset (the stand teacher's since run 46): its
+    critic as it is (width 128, expansion 4, a 128 head, the action at its input), its one update per agent step,
+    with a smaller actor and no compilation: >= -300 after 6k steps (-120.7 when the check was written)."""
+    import gymnasium as gym
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    model = MOMPO.preset(
+        "small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, compile_update=False,
+        policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128])),
+    )  # fmt: skip
+    assert model.train_freq.frequency == 1 and model.policy.critic.members[0].embed.out_features == 128
+    model.learn(6000)
+    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
+    assert mean_return >= -300, mean_return
