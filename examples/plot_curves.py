@@ -57,7 +57,8 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"{len(labels)} labels for {len(args.runs)} runs")
     n_lines = len(args.runs) + (len(PUBLISHED[args.published]) if args.published else 0)
     legend_height = 0.2 * ((n_lines + 1) // 2) + 0.1 if args.legend == "below" else 0.0  # inches, 2 columns
-    fig, (by_steps, by_time) = plt.subplots(1, 2, figsize=(11, 4 + legend_height), sharey=True)
+    height = 4.0 + legend_height
+    fig, (by_steps, by_time) = plt.subplots(1, 2, figsize=(11, height), sharey=True)
     for path, label in zip(args.runs, labels, strict=True):
         data = read(path)
         if not data:
@@ -79,7 +80,7 @@ def main(argv: list[str] | None = None) -> None:
     else:
         by_steps.legend(fontsize=7)
     fig.suptitle(args.title)
-    fig.tight_layout(rect=(0, legend_height / (4 + legend_height), 1, 1))
+    fig.tight_layout(rect=(0, legend_height / height, 1, 1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=120)
     print(f"wrote {args.out}")

@@ -238,6 +238,9 @@ def test_small_budget_simba_narrow_preset_is_the_stand_teacher_s_command(source)
     preset, _ = build_preset_kwargs("small-budget-simba-narrow", "Pendulum-v1", None, {})
     assert recorded == preset
     assert PRESETS["small-budget-simba-narrow"].env_kwargs == {"action_repeat": 2}
+
+
+def test_small_budget_simba_narrow_preset_builds_two_width_128_critics():
     model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
     members = list(model.policy.critic.members)
     assert len(members) == 2 and all(m.action_input == "encoder" and m.embed.out_features == 128 for m in members)
