@@ -175,6 +175,9 @@ SAC_PRESET_LEVERS = {
     "small-budget-sac-simba-joint": dict(PRESETS["small-budget-simba"].kwargs),
     # humanoid runs 43-44's: that preset with one critic in place of two (SimBa's SAC without clipped double Q)
     "small-budget-simba-one-critic": on_top(PRESETS["small-budget-simba"].kwargs, {"policy_kwargs": {"n_critics": 1}}),
+    # the small-budget-simba-narrow preset (run 46's: small-budget-simba-w128-e4-h128 below, at one update per
+    # agent step, which does not change one update's cost)
+    "small-budget-simba-narrow": dict(PRESETS["small-budget-simba-narrow"].kwargs),
     # narrower SimBa critics (the preset's block at width 128, expansion 2 or 4, and a 128 or 256 head): the
     # preset's design at about the matrix-product work of SAC's 256x256 critics
     **{

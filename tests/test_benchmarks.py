@@ -122,3 +122,17 @@ def test_update_speed_narrow_simba_variant_is_run_46s_command():
     assert recorded == variant
     assert recorded["policy_kwargs"]["critic_encoder"] == {"width": 128, "blocks": 1, "expansion": 4,
                                                            "action_input": "encoder"}  # fmt: skip
+
+
+def test_update_speed_narrow_preset_variant_is_the_preset():
+    """``small-budget-simba-narrow`` in ``update_speed.py`` is the preset of that name, and the same update as
+    ``small-budget-simba-w128-e4-h128`` (the two differ in ``train_freq`` alone, which one update's cost does not see)."""
+    import update_speed
+
+    from mompo_sb3.presets import PRESETS
+
+    variant = update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow"]
+    assert variant == dict(PRESETS["small-budget-simba-narrow"].kwargs)
+    older = update_speed.SAC_PRESET_LEVERS["small-budget-simba-w128-e4-h128"]
+    assert {k: v for k, v in variant.items() if k != "train_freq"} == {k: v for k, v in older.items() if k != "train_freq"}
+    assert (variant["train_freq"], older["train_freq"]) == (1, 2)
