@@ -27,6 +27,10 @@ current policy's 2 samples as the bootstrap: SAC's update inside MOMPO). The pre
 ``"auto"`` (bf16 where the CPU has it natively: AVX512-BF16 or AMX; the header says which);
 ``small-budget-sac-bf16`` forces bf16 on, ``small-budget-sac-fp32-compiled`` off, ``small-budget-sac-fp32``
 off and eager.
+Any variant's name with ``-torch-relu`` appended is that variant with torch's own ReLU modules in place of
+``mompo_sb3.policies.ReLU`` (the baseline of that change: under ``compile_update`` torch's ReLU lets the
+partitioner save bool masks, whose Inductor CPU kernels are slow), e.g. ``--variants small-budget-simba-narrow
+small-budget-simba-narrow-torch-relu``.
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch). ``--sac-networks sb3``
 pairs with SB3's SAC at its default sizes (256x256 actor and critics, the ``small-budget-sac`` preset's own)
 in place of the paper's.
@@ -47,7 +51,7 @@ from stable_baselines3 import SAC
 
 from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
-from mompo_sb3.policies import GaussianActor
+from mompo_sb3.policies import GaussianActor, ReLU
 from mompo_sb3.presets import PRESETS, SAC_UPDATE_KWARGS, on_top
 from mompo_sb3.runtime import SPEED_VARIANTS, native_bf16, tune_allocator
 
@@ -196,6 +200,22 @@ SAC_PRESET_LEVERS = {
 }
 
 
+#: Appended to a variant's name: that variant with torch's ReLU modules (see the module docstring).
+TORCH_RELU = "-torch-relu"
+
+
+def use_torch_relu(module: th.nn.Module) -> int:
+    """Replace every ``mompo_sb3.policies.ReLU`` inside ``module`` by ``torch.nn.ReLU`` (same values and gradients;
+    under torch.compile, the partitioner's choice of what to save differs); returns how many were replaced."""
+    replaced = 0
+    for parent in list(module.modules()):
+        for name, child in list(parent.named_children()):
+            if isinstance(child, ReLU):
+                setattr(parent, name, th.nn.ReLU())
+                replaced += 1
+    return replaced
+
+
 def main() -> None:
     args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
@@ -242,18 +262,24 @@ def main() -> None:
         **SAC_PRESET_LEVERS,
     }
     names = args.variants or ["fp32", "bf16-target", "bf16-all", "bf16-all-compiled"]
-    unknown = set(names) - set(settings) - set(presets)
+    base = {name: name.removesuffix(TORCH_RELU) for name in names}
+    unknown = {name for name in names if base[name] not in settings and base[name] not in presets}
     if unknown:
-        raise SystemExit(f"unknown variants {sorted(unknown)}; choose from {sorted([*settings, *presets])}")
+        raise SystemExit(
+            f"unknown variants {sorted(unknown)}; choose from {sorted([*settings, *presets])} (each also with {TORCH_RELU!r})"
+        )
     objectives = [FrozenGaussianObjective()] if args.teacher else []
     common = dict(buffer_size=20_000, value_objectives=objectives, n_steps=1, seed=0,
                   tune_allocator=args.allocator == "tuned")  # fmt: skip
     variants = {
-        name: MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **{**common, **presets[name]})
-        if name in presets
-        else MOMPO("MlpPolicy", env, **common, **settings[name])
+        name: MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **{**common, **presets[base[name]]})
+        if base[name] in presets
+        else MOMPO("MlpPolicy", env, **common, **settings[base[name]])
         for name in names
     }
+    for name, model in variants.items():
+        if name.endswith(TORCH_RELU):
+            use_torch_relu(model.policy)
     for model in (sac, *variants.values()):
         fill(model, 5000, rng)
         time_updates(model, 5)  # warm-up (and compilation)

@@ -43,6 +43,45 @@ def check_critic_and_duals(v_min: float, v_max: float, n_atoms: int, init_temper
         raise ValueError(f"init_temperature must be a finite number > 0, got {init_temperature!r}")
 
 
+class _ReLUFromOutput(th.autograd.Function):
+    """ReLU whose backward reads the sign of its saved output: ``grad * sign(relu(x))``, the same gradient as
+    ``F.relu``'s (1 where x > 0, 0 elsewhere, 0 at x = 0 too) with a float saved for backward, never a bool mask."""
+
+    @staticmethod
+    def forward(x: th.Tensor) -> th.Tensor:
+        return x.clamp_min(0.0)
+
+    @staticmethod
+    def setup_context(ctx: Any, inputs: tuple[th.Tensor], output: th.Tensor) -> None:
+        ctx.save_for_backward(output)
+
+    @staticmethod
+    def backward(ctx: Any, grad: th.Tensor) -> th.Tensor:
+        (output,) = ctx.saved_tensors
+        return grad * output.sign()
+
+
+def relu(x: th.Tensor) -> th.Tensor:
+    """``F.relu``, and inside ``torch.compile`` a ReLU whose backward needs no bool mask.
+
+    Why: where only the input's gradient is needed (the policy's pathwise loss through the critic), torch.compile's
+    partitioner saves ReLU's mask ``x <= 0`` as a bool tensor, and Inductor's CPU kernels that store or load bool
+    masks run ~40x slower than float ones (torch 2.13, AVX2: 2.5 ms for a 256 x 512 mask against 0.06 ms). With
+    the mask's float source saved instead, the compiled update of the ``small-budget-simba-narrow`` preset is
+    faster (``docs/benchmarks.md``); the values and gradients are ``F.relu``'s (tested), eager code is unchanged.
+    """
+    if th.compiler.is_compiling():
+        return _ReLUFromOutput.apply(x)
+    return F.relu(x)
+
+
+class ReLU(nn.ReLU):
+    """``nn.ReLU`` computed by :func:`relu` (the same values and gradients; no bool mask when compiled)."""
+
+    def forward(self, input: th.Tensor) -> th.Tensor:
+        return relu(input)
+
+
 #: The MLP torsos of the actor and the (MLP) critic: the paper's, and SAC's.
 TORSOS = ("layernorm", "relu")
 #: The actor's output heads: MPO's (small-init mean, softplus stddev) and SAC's (clipped log-stddev).
@@ -65,9 +104,7 @@ def layer_norm_mlp(input_dim: int, sizes: tuple[int, ...] | list[int], torso: st
         )
     if torso == "relu":
         inputs = [input_dim, *sizes[:-1]]
-        return nn.Sequential(
-            *[m for prev, size in zip(inputs, sizes, strict=True) for m in (nn.Linear(prev, size), nn.ReLU())]
-        )
+        return nn.Sequential(*[m for prev, size in zip(inputs, sizes, strict=True) for m in (nn.Linear(prev, size), ReLU())])
     layers: list[nn.Module] = [nn.Linear(input_dim, sizes[0]), nn.LayerNorm(sizes[0]), nn.Tanh()]
     for prev, size in zip(sizes[:-1], sizes[1:], strict=True):
         layers += [nn.Linear(prev, size), nn.ELU()]
@@ -142,13 +179,14 @@ class ResidualBlock(nn.Module):
         self.norm = nn.LayerNorm(width)
         self.up = nn.Linear(width, width * expansion)
         self.down = nn.Linear(width * expansion, width)
+        self.act = ReLU()
         nn.init.kaiming_normal_(self.up.weight, nonlinearity="relu")
         nn.init.zeros_(self.up.bias)
         nn.init.xavier_uniform_(self.down.weight)
         nn.init.zeros_(self.down.bias)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
-        return x + self.down(F.relu(self.up(self.norm(x))))
+        return x + self.down(self.act(self.up(self.norm(x))))
 
 
 def init_logits(logits: nn.Linear, n_heads: int, n_atoms: int, initial_atom: int | None) -> None:
@@ -239,7 +277,7 @@ class EpsilonHead(nn.Module):
 
     def __init__(self, hidden_dim: int, n_outputs: int, epsilon_max: float) -> None:
         super().__init__()
-        self.net = nn.Sequential(nn.Linear(hidden_dim, 32), nn.ReLU(), nn.Linear(32, 16), nn.ReLU(), nn.Linear(16, n_outputs))
+        self.net = nn.Sequential(nn.Linear(hidden_dim, 32), ReLU(), nn.Linear(32, 16), ReLU(), nn.Linear(16, n_outputs))
         last = self.net[-1]
         assert isinstance(last, nn.Linear)
         nn.init.zeros_(last.weight)

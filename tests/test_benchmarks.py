@@ -136,3 +136,27 @@ def test_update_speed_narrow_preset_variant_is_the_preset():
     older = update_speed.SAC_PRESET_LEVERS["small-budget-simba-w128-e4-h128"]
     assert {k: v for k, v in variant.items() if k != "train_freq"} == {k: v for k, v in older.items() if k != "train_freq"}
     assert (variant["train_freq"], older["train_freq"]) == (1, 2)
+
+
+def test_update_speed_torch_relu_baseline_swaps_every_relu_and_keeps_the_outputs():
+    """``-torch-relu`` variants: every ``mompo_sb3.policies.ReLU`` of the policy (actor, critics, targets, SimBa
+    blocks) becomes torch's ``nn.ReLU``, and the networks compute the same values."""
+    import update_speed
+
+    from mompo_sb3 import MOMPO
+    from mompo_sb3.policies import ReLU
+
+    model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", v_min=0.0, v_max=200.0,
+                         policy_kwargs={"net_arch": {"pi": [16, 16], "qf": [16]}}, seed=0)  # fmt: skip
+    obs = th.randn(5, 3)
+    actions = th.rand(5, 1) * 2 - 1
+    with th.no_grad():
+        before = (model.policy.actor(obs)[0], model.policy.critic(obs, actions))
+    n_ours = sum(isinstance(m, ReLU) for m in model.policy.modules())
+    assert n_ours >= 4  # the actor's two hidden layers, a block per critic and target at least
+    assert update_speed.use_torch_relu(model.policy) == n_ours
+    assert not any(isinstance(m, ReLU) for m in model.policy.modules())
+    assert sum(type(m) is th.nn.ReLU for m in model.policy.modules()) == n_ours
+    with th.no_grad():
+        after = (model.policy.actor(obs)[0], model.policy.critic(obs, actions))
+    th.testing.assert_close(after, before, rtol=0, atol=0)

@@ -14,7 +14,7 @@ from helpers import small_model, squashed_log_prob
 from torch import nn
 
 from mompo_sb3 import MOMPO, Teacher
-from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic
+from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic, ReLU
 from mompo_sb3.presets import PRESETS, build_preset_kwargs
 from mompo_sb3.runtime import native_bf16
 from mompo_sb3.teachers import TeacherLoadError
@@ -42,7 +42,7 @@ def test_the_default_torso_is_the_papers():
 
 def test_relu_torso_is_sacs_mlp_in_the_actor_and_every_critic():
     model = sac_networks()
-    relu_mlp = [nn.Linear, nn.ReLU, nn.Linear, nn.ReLU]
+    relu_mlp = [nn.Linear, ReLU, nn.Linear, ReLU]  # mompo_sb3.policies.ReLU: an nn.ReLU (tests/test_relu.py)
     assert layer_types(model.policy.actor.encoder) == relu_mlp
     for critic in (*model.policy.critic.members, *model.policy.critic_target.members):
         assert layer_types(critic.torso) == relu_mlp
