@@ -40,7 +40,7 @@ it reached 520.4 (seed 0) and 780.3 (seed 1) at 1M control steps (``docs/humanoi
 ``small-budget-simba-narrow`` is ``small-budget-simba`` with a narrower critic and twice the replay ratio (humanoid
 run 46's command): the residual block at width 128 (expansion 4: 128 -> 512 -> 128, the action at its input) and a
 128 head, about the matrix-product work of SAC's 256x256 critics (1.31 GFLOP per update against the preset's 2.67;
-the update 1.35-1.47x SAC's against 2.16-2.30x, ``docs/benchmarks.md``), with one update per agent step (``train_freq=1``: 0.5 per control step with
+the update 1.29x SAC's since the sign-backward ReLU of the nineteenth session, 1.35-1.48x before, against 2.16-2.30x, ``docs/benchmarks.md``), with one update per agent step (``train_freq=1``: 0.5 per control step with
 action repeat 2). On humanoid-stand, seed 0, it reached 672.1 at 550k control steps (the first seed-0 run over 600),
 819.1 at 750k and 865.5 at 1M, 3.95 h on 2 cores (``docs/humanoid.md``, run 46; its best model, 869.1 at 950k, is the
 shipped stand teacher); it has been run on one seed.
