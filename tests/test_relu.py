@@ -104,3 +104,34 @@ def test_inside_compile_the_backward_reads_the_outputs_sign_not_a_mask():
     assert "aten.sign.default" in ours and "aten.threshold_backward.default" not in ours
     block.act = nn.ReLU()
     assert "aten.threshold_backward.default" in compiled_graph_ops(block, x)
+
+
+def test_compiled_training_is_the_same_with_torch_relu():
+    """What the change promises for training: the compiled update of the ``small-budget-simba-narrow`` preset (SimBa
+    block, ReLU actor, the pathwise loss through frozen critic weights) with this ReLU and with torch's ``nn.ReLU``
+    swapped back in gives the same parameters after the same updates (humanoid run 49 repeated run 46's evaluations
+    to the printed digit)."""
+    from mompo_sb3 import MOMPO
+
+    def trained(torch_relu: bool) -> dict[str, th.Tensor]:
+        th._dynamo.reset()
+        model = MOMPO.preset(
+            "small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", v_min=0.0, v_max=200.0, seed=0,
+            learning_starts=64, batch_size=32, buffer_size=1000,
+            policy_kwargs={"net_arch": {"pi": [32, 32], "qf": [32]},
+                           "critic_encoder": {"width": 16, "blocks": 1, "expansion": 4, "action_input": "encoder"}},
+        )  # fmt: skip
+        assert model.compile_update
+        if torch_relu:
+            for parent in list(model.policy.modules()):
+                for name, child in list(parent.named_children()):
+                    if isinstance(child, ReLU):
+                        setattr(parent, name, nn.ReLU())
+        model.learn(96)
+        assert model._n_updates >= 30
+        return {name: value.detach().clone() for name, value in model.policy.state_dict().items()}
+
+    ours, torchs = trained(False), trained(True)
+    assert ours.keys() == torchs.keys()
+    different = [name for name in ours if not th.equal(ours[name], torchs[name])]
+    assert not different, different
