@@ -51,7 +51,7 @@ from stable_baselines3 import SAC
 
 from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
-from mompo_sb3.policies import GaussianActor, ReLU
+from mompo_sb3.policies import GaussianActor, use_torch_relu
 from mompo_sb3.presets import PRESETS, SAC_UPDATE_KWARGS, on_top
 from mompo_sb3.runtime import SPEED_VARIANTS, native_bf16, tune_allocator
 
@@ -202,18 +202,6 @@ SAC_PRESET_LEVERS = {
 
 #: Appended to a variant's name: that variant with torch's ReLU modules (see the module docstring).
 TORCH_RELU = "-torch-relu"
-
-
-def use_torch_relu(module: th.nn.Module) -> int:
-    """Replace every ``mompo_sb3.policies.ReLU`` inside ``module`` by ``torch.nn.ReLU`` (same values and gradients;
-    under torch.compile, the partitioner's choice of what to save differs); returns how many were replaced."""
-    replaced = 0
-    for parent in list(module.modules()):
-        for name, child in list(parent.named_children()):
-            if isinstance(child, ReLU):
-                setattr(parent, name, th.nn.ReLU())
-                replaced += 1
-    return replaced
 
 
 def main() -> None:

@@ -154,7 +154,7 @@ def test_update_speed_torch_relu_baseline_swaps_every_relu_and_keeps_the_outputs
         before = (model.policy.actor(obs)[0], model.policy.critic(obs, actions))
     n_ours = sum(isinstance(m, ReLU) for m in model.policy.modules())
     assert n_ours >= 4  # the actor's two hidden layers, a block per critic and target at least
-    assert update_speed.use_torch_relu(model.policy) == n_ours
+    assert update_speed.use_torch_relu(model.policy) == n_ours  # mompo_sb3.policies.use_torch_relu
     assert not any(isinstance(m, ReLU) for m in model.policy.modules())
     assert sum(type(m) is th.nn.ReLU for m in model.policy.modules()) == n_ours
     with th.no_grad():

@@ -8,7 +8,7 @@ import torch as th
 from torch import nn
 from torch.nn import functional as F
 
-from mompo_sb3.policies import ReLU, ResidualBlock, _ReLUFromOutput, relu
+from mompo_sb3.policies import ReLU, ResidualBlock, _ReLUFromOutput, relu, use_torch_relu
 
 
 def inputs_with_zeros(seed: int = 0) -> th.Tensor:
@@ -123,10 +123,7 @@ def test_compiled_training_is_the_same_with_torch_relu():
         )  # fmt: skip
         assert model.compile_update
         if torch_relu:
-            for parent in list(model.policy.modules()):
-                for name, child in list(parent.named_children()):
-                    if isinstance(child, ReLU):
-                        setattr(parent, name, nn.ReLU())
+            assert use_torch_relu(model.policy) > 0
         model.learn(96)
         assert model._n_updates >= 30
         return {name: value.detach().clone() for name, value in model.policy.state_dict().items()}
