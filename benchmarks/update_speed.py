@@ -197,6 +197,15 @@ SAC_PRESET_LEVERS = {
         for expansion in (2, 4)
         for head in (128, 256)
     },
+    # cheaper forms of the narrow preset, each one change (their learning is not measured): one critic, a batch
+    # of 128, a 128x128 actor
+    "small-budget-simba-narrow-one-critic": on_top(
+        PRESETS["small-budget-simba-narrow"].kwargs, {"policy_kwargs": {"n_critics": 1}}
+    ),
+    "small-budget-simba-narrow-b128": {**PRESETS["small-budget-simba-narrow"].kwargs, "batch_size": 128},
+    "small-budget-simba-narrow-pi128": on_top(
+        PRESETS["small-budget-simba-narrow"].kwargs, {"policy_kwargs": {"net_arch": {"pi": [128, 128], "qf": [128]}}}
+    ),
 }
 
 
