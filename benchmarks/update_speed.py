@@ -27,6 +27,8 @@ current policy's 2 samples as the bootstrap: SAC's update inside MOMPO). The pre
 ``"auto"`` (bf16 where the CPU has it natively: AVX512-BF16 or AMX; the header says which);
 ``small-budget-sac-bf16`` forces bf16 on, ``small-budget-sac-fp32-compiled`` off, ``small-budget-sac-fp32``
 off and eager.
+``small-budget-simba-narrow-one-critic``, ``-b128`` and ``-pi128`` are that preset with one critic, a batch of 128 or a
+128x128 actor (cheaper candidates, their learning not measured).
 Any variant's name with ``-torch-relu`` appended is that variant with torch's own ReLU modules in place of
 ``mompo_sb3.policies.ReLU`` (the baseline of that change: under ``compile_update`` torch's ReLU lets the
 partitioner save bool masks, whose Inductor CPU kernels are slow), e.g. ``--variants small-budget-simba-narrow

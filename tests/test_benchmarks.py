@@ -138,6 +138,24 @@ def test_update_speed_narrow_preset_variant_is_the_preset():
     assert (variant["train_freq"], older["train_freq"]) == (1, 2)
 
 
+def test_update_speed_cheaper_narrow_variants_each_change_one_setting():
+    """``small-budget-simba-narrow-{one-critic,b128,pi128}`` are the narrow preset with one setting changed each (the
+    priced candidates of docs/benchmarks.md's twentieth-session table), nothing else."""
+    import update_speed
+
+    from mompo_sb3.presets import PRESETS
+
+    preset = dict(PRESETS["small-budget-simba-narrow"].kwargs)
+    changes = {
+        "one-critic": {"policy_kwargs": {**preset["policy_kwargs"], "n_critics": 1}},
+        "b128": {"batch_size": 128},
+        "pi128": {"policy_kwargs": {**preset["policy_kwargs"], "net_arch": {"pi": [128, 128], "qf": [128]}}},
+    }
+    for suffix, change in changes.items():
+        assert update_speed.SAC_PRESET_LEVERS[f"small-budget-simba-narrow-{suffix}"] == {**preset, **change}, suffix
+    assert preset["policy_kwargs"]["n_critics"] == 2 and "batch_size" not in preset
+
+
 def test_update_speed_torch_relu_baseline_swaps_every_relu_and_keeps_the_outputs():
     """``-torch-relu`` variants: every ``mompo_sb3.policies.ReLU`` of the policy (actor, critics, targets, SimBa
     blocks) becomes torch's ``nn.ReLU``, and the networks compute the same values."""
