@@ -28,7 +28,9 @@ PUBLISHED = {
 
 @dataclasses.dataclass
 class Args:
-    runs: list[Path] = dataclasses.field(metadata={"help": "run folders holding eval.csv"})
+    runs: list[Path] = dataclasses.field(
+        metadata={"help": "run folders holding eval.csv, or eval CSV files (docs/results/.../eval_*.csv)"}
+    )
     labels: list[str] | None = None
     published: str | None = dataclasses.field(default=None, metadata={"choices": list(PUBLISHED)})
     title: str = ""
@@ -40,7 +42,11 @@ class Args:
 
 
 def read(path: Path) -> dict[str, list[float]]:
-    with open(path / "eval.csv") as f:
+    """A run's evaluations: ``path`` is a run folder (its ``eval.csv``) or an eval CSV file itself."""
+    csv_path = path / "eval.csv" if path.is_dir() else path
+    if not csv_path.is_file():
+        raise SystemExit(f"no evaluations at {path}: expected a run folder holding eval.csv, or an eval CSV file")
+    with open(csv_path) as f:
         rows = list(csv.DictReader(f))
     return {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
 

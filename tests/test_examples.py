@@ -23,8 +23,9 @@ def run_example(*args: str, timeout: int = 600) -> str:
 
 
 def test_plot_curves_legend_inside_or_below(tmp_path):
-    """Both panels from eval.csv files; ``--legend below`` puts every label (the published points too) under the
-    panels, in a taller figure than the legend inside the steps panel."""
+    """Both panels from eval.csv files (a run folder, or the CSV itself as committed under docs/results);
+    ``--legend below`` puts every label (the published points too) under the panels, in a taller figure than the
+    legend inside the steps panel; a path with no evaluations is an error naming it."""
     import matplotlib.image
 
     header = "control_steps,agent_steps,updates,wall_s,return_mean,return_std\n"
@@ -34,10 +35,13 @@ def test_plot_curves_legend_inside_or_below(tmp_path):
     heights = {}
     for legend in ("steps", "below"):
         out = tmp_path / f"{legend}.png"
-        run_example("examples/plot_curves.py", "--runs", str(tmp_path / "a"), str(tmp_path / "b"), "--labels", "A", "B",
-                    "--published", "humanoid-stand", "--legend", legend, "--out", str(out))  # fmt: skip
+        run_example("examples/plot_curves.py", "--runs", str(tmp_path / "a"), str(tmp_path / "b" / "eval.csv"),
+                    "--labels", "A", "B", "--published", "humanoid-stand", "--legend", legend, "--out", str(out))  # fmt: skip
         heights[legend] = matplotlib.image.imread(out).shape[0]
     assert heights["below"] > heights["steps"]
+    missing = subprocess.run([sys.executable, "examples/plot_curves.py", "--runs", str(tmp_path / "c"), "--out",
+                              str(tmp_path / "c.png")], cwd=ROOT, capture_output=True, text=True)  # fmt: skip
+    assert missing.returncode != 0 and f"no evaluations at {tmp_path / 'c'}" in missing.stderr
 
 
 def test_showcase(tmp_path):
