@@ -43,7 +43,8 @@ run 46's command): the residual block at width 128 (expansion 4: 128 -> 512 -> 1
 the update 1.29x SAC's since the sign-backward ReLU of the nineteenth session, 1.35-1.48x before, against 2.16-2.30x, ``docs/benchmarks.md``), with one update per agent step (``train_freq=1``: 0.5 per control step with
 action repeat 2). On humanoid-stand, seed 0, it reached 672.1 at 550k control steps (the first seed-0 run over 600),
 819.1 at 750k and 865.5 at 1M, 3.95 h on 2 cores (``docs/humanoid.md``, run 46; its best model, 869.1 at 950k, is the
-shipped stand teacher); it has been run on one seed.
+shipped stand teacher). On seeds 1 and 2 it learns more slowly (482.0 and 572.4 at 650k, runs 47-48; seed 2 alone on
+2 cores, run 50: 533.4 at 700k in 2.01 h); no other seed has been run to 1M.
 """
 
 from __future__ import annotations
