@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from stable_baselines3.common.buffers import ReplayBuffer
@@ -47,14 +47,15 @@ class MultiRewardReplayBuffer(ReplayBuffer):
         env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
         if self.n_steps == 1:
             dones = self.dones[batch_inds, env_indices] * (1 - self.timeouts[batch_inds, env_indices])
-            data = (
-                self._normalize_obs(self.observations[batch_inds, env_indices, :], env),
+            # Box observations: _normalize_obs returns an array here (its dict branch is for dict spaces).
+            data: tuple[np.ndarray, ...] = (
+                cast(np.ndarray, self._normalize_obs(self.observations[batch_inds, env_indices, :], env)),
                 self.actions[batch_inds, env_indices, :],
-                self._normalize_obs(self.next_observations[batch_inds, env_indices, :], env),
+                cast(np.ndarray, self._normalize_obs(self.next_observations[batch_inds, env_indices, :], env)),
                 dones.reshape(-1, 1),
                 self._normalize_reward(self.rewards[batch_inds, env_indices], env),
             )
-            return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+            return ReplayBufferSamples(*(self.to_torch(array) for array in data))
         # n-step: as SB3's NStepReplayBuffer, on every reward column.
         last_valid = self.pos - 1
         original_timeouts = self.timeouts[last_valid].copy()
