@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import re
 import shutil
 from pathlib import Path
 
@@ -20,13 +19,9 @@ OUT = Path(__file__).resolve().parents[1]
 
 
 def segments(run: Path) -> list[Path]:
-    resumed = [p for p in run.glob("resumed_at_*/progress.csv")]
-
-    def at(p: Path) -> int:
-        match = re.search(r"resumed_at_(\d+)", p.parent.name)
-        return int(match.group(1)) if match else 0
-
-    return [run / "progress.csv", *sorted(resumed, key=at)]
+    """progress.csv of the first segment, then of each resume (``resumed_at_<agent steps>``, teachers/train.py)."""
+    resumed = sorted(run.glob("resumed_at_*/progress.csv"), key=lambda p: int(p.parent.name.split("_")[-1]))
+    return [run / "progress.csv", *resumed]
 
 
 def main() -> None:
