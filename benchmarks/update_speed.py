@@ -28,7 +28,8 @@ current policy's 2 samples as the bootstrap: SAC's update inside MOMPO). The pre
 ``small-budget-sac-bf16`` forces bf16 on, ``small-budget-sac-fp32-compiled`` off, ``small-budget-sac-fp32``
 off and eager.
 ``small-budget-simba-narrow-one-critic``, ``-b128`` and ``-pi128`` are that preset with one critic, a batch of 128 or a
-128x128 actor (cheaper candidates, their learning not measured).
+128x128 actor (cheaper candidates; ``-b128`` learning: humanoid run 51); ``-bf16`` and ``-b128-bf16`` run its critics'
+passes in bfloat16 (``bf16_critic``, ``bf16_target``), which pays only on a CPU with native bf16.
 Any variant's name with ``-torch-relu`` appended is that variant with torch's own ReLU modules in place of
 ``mompo_sb3.policies.ReLU`` (the baseline of that change: under ``compile_update`` torch's ReLU lets the
 partitioner save bool masks, whose Inductor CPU kernels are slow), e.g. ``--variants small-budget-simba-narrow
@@ -159,6 +160,9 @@ def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
     return on_top(SAC_UPDATE_KWARGS, {"policy_kwargs": policy_kwargs})
 
 
+#: The critics' passes (the online critic's forward and backward, the target's over the B·N pairs) in bfloat16.
+_BF16_CRITICS = {"bf16_critic": True, "bf16_target": True}
+
 #: Levers on the small-budget-sac preset: more action samples (8: the humanoid figures'; 20), running observation
 #: normalisation, run 28's SimBa critic (a state encoder of 2 residual LayerNorm blocks, width 256, expansion 4,
 #: and a 256 head per action), a lighter one (1 block, expansion 2) and that with the action at its input.
@@ -208,6 +212,9 @@ SAC_PRESET_LEVERS = {
     "small-budget-simba-narrow-pi128": on_top(
         PRESETS["small-budget-simba-narrow"].kwargs, {"policy_kwargs": {"net_arch": {"pi": [128, 128], "qf": [128]}}}
     ),
+    # the narrow preset with its critics' passes in bfloat16 (where the CPU has it natively: AVX512-BF16 or AMX)
+    "small-budget-simba-narrow-bf16": {**PRESETS["small-budget-simba-narrow"].kwargs, **_BF16_CRITICS},
+    "small-budget-simba-narrow-b128-bf16": {**PRESETS["small-budget-simba-narrow"].kwargs, **_BF16_CRITICS, "batch_size": 128},
 }
 
 

@@ -81,6 +81,24 @@ def test_update_speed_one_critic_variant_is_the_simba_preset_with_one_critic():
     }
 
 
+def test_update_speed_narrow_variants_differ_from_the_preset_in_their_named_options_alone():
+    """``-b128`` (humanoid run 51's update) is the narrow preset with ``batch_size=128``; ``-bf16`` and ``-b128-bf16``
+    add the two bf16 critic options and change nothing else."""
+    import update_speed
+
+    from mompo_sb3.presets import PRESETS
+
+    preset = dict(PRESETS["small-budget-simba-narrow"].kwargs)
+    assert "batch_size" not in preset and preset["bf16_critic"] is False and preset["bf16_target"] is False
+    expected = {
+        "small-budget-simba-narrow-b128": {"batch_size": 128},
+        "small-budget-simba-narrow-bf16": {"bf16_critic": True, "bf16_target": True},
+        "small-budget-simba-narrow-b128-bf16": {"batch_size": 128, "bf16_critic": True, "bf16_target": True},
+    }
+    for name, changes in expected.items():
+        assert update_speed.SAC_PRESET_LEVERS[name] == {**preset, **changes}, name
+
+
 def test_update_flops_counts_the_products_of_forward_and_backward():
     """``update_flops.matmul_flops``: a Linear layer's forward is 2 B I O, its backward twice that (the input's and the
     weight's gradients); MOMPO's real update is counted (the same count twice, and more with a wider critic)."""
