@@ -163,6 +163,9 @@ def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
 #: The critics' passes (the online critic's forward and backward, the target's over the B·N pairs) in bfloat16.
 _BF16_CRITICS = {"bf16_critic": True, "bf16_target": True}
 
+#: The small-budget-simba-narrow preset's settings (humanoid run 46's), the base of the variants that change it.
+_NARROW = PRESETS["small-budget-simba-narrow"].kwargs
+
 #: Levers on the small-budget-sac preset: more action samples (8: the humanoid figures'; 20), running observation
 #: normalisation, run 28's SimBa critic (a state encoder of 2 residual LayerNorm blocks, width 256, expansion 4,
 #: and a 256 head per action), a lighter one (1 block, expansion 2) and that with the action at its input.
@@ -187,7 +190,7 @@ SAC_PRESET_LEVERS = {
     "small-budget-simba-one-critic": on_top(PRESETS["small-budget-simba"].kwargs, {"policy_kwargs": {"n_critics": 1}}),
     # the small-budget-simba-narrow preset (run 46's: small-budget-simba-w128-e4-h128 below, at one update per
     # agent step, which does not change one update's cost)
-    "small-budget-simba-narrow": dict(PRESETS["small-budget-simba-narrow"].kwargs),
+    "small-budget-simba-narrow": dict(_NARROW),
     # narrower SimBa critics (the preset's block at width 128, expansion 2 or 4, and a 128 or 256 head): the
     # preset's design at about the matrix-product work of SAC's 256x256 critics
     **{
@@ -203,18 +206,14 @@ SAC_PRESET_LEVERS = {
         for expansion in (2, 4)
         for head in (128, 256)
     },
-    # cheaper forms of the narrow preset, each one change (their learning is not measured): one critic, a batch
-    # of 128, a 128x128 actor
-    "small-budget-simba-narrow-one-critic": on_top(
-        PRESETS["small-budget-simba-narrow"].kwargs, {"policy_kwargs": {"n_critics": 1}}
-    ),
-    "small-budget-simba-narrow-b128": {**PRESETS["small-budget-simba-narrow"].kwargs, "batch_size": 128},
-    "small-budget-simba-narrow-pi128": on_top(
-        PRESETS["small-budget-simba-narrow"].kwargs, {"policy_kwargs": {"net_arch": {"pi": [128, 128], "qf": [128]}}}
-    ),
+    # cheaper forms of the narrow preset, each one change: one critic, a batch of 128 (its learning: humanoid
+    # run 51, slower per control step), a 128x128 actor
+    "small-budget-simba-narrow-one-critic": on_top(_NARROW, {"policy_kwargs": {"n_critics": 1}}),
+    "small-budget-simba-narrow-b128": {**_NARROW, "batch_size": 128},
+    "small-budget-simba-narrow-pi128": on_top(_NARROW, {"policy_kwargs": {"net_arch": {"pi": [128, 128], "qf": [128]}}}),
     # the narrow preset with its critics' passes in bfloat16 (where the CPU has it natively: AVX512-BF16 or AMX)
-    "small-budget-simba-narrow-bf16": {**PRESETS["small-budget-simba-narrow"].kwargs, **_BF16_CRITICS},
-    "small-budget-simba-narrow-b128-bf16": {**PRESETS["small-budget-simba-narrow"].kwargs, **_BF16_CRITICS, "batch_size": 128},
+    "small-budget-simba-narrow-bf16": {**_NARROW, **_BF16_CRITICS},
+    "small-budget-simba-narrow-b128-bf16": {**_NARROW, **_BF16_CRITICS, "batch_size": 128},
 }
 
 
