@@ -44,7 +44,7 @@ the update 1.29x SAC's since the sign-backward ReLU of the nineteenth session, 1
 action repeat 2). On humanoid-stand, seed 0, it reached 672.1 at 550k control steps (the first seed-0 run over 600),
 819.1 at 750k and 865.5 at 1M, 3.95 h on 2 cores (``docs/humanoid.md``, run 46; its best model, 869.1 at 950k, is the
 shipped stand teacher). On seeds 1 and 2 it learns more slowly (482.0 and 572.4 at 650k, runs 47-48; seed 2 alone on
-2 cores, run 50: 533.4 at 700k in 2.01 h); no other seed has been run to 1M. With a batch of 128 (half the update's
+2 cores, run 50: 533.4 at 700k in 2.01 h; seed 1 alone on 2 cores, run 52: 512.5 at 1M in 3.75 h). With a batch of 128 (half the update's
 products) it learned more slowly on seed 0: 480.8 at 600k against 771.7 (run 51).
 """
 
