@@ -124,6 +124,27 @@ class BufferCheckpoint(CheckpointCallback):
         return result
 
 
+def load_latest_checkpoint(
+    checkpoints: list[Path], algo_class: type[OffPolicyAlgorithm], env: Any, parser: argparse.ArgumentParser
+) -> tuple[Path, OffPolicyAlgorithm]:
+    """The newest checkpoint that loads, and its model, for ``--resume``.
+
+    A run killed while SB3 wrote a checkpoint zip (written in place, not atomically) leaves a
+    truncated newest file: it is skipped with a message naming it and the error, and not deleted
+    (the resumed run writes a whole checkpoint over it when it reaches that step again); the one
+    before it is used, with its replay buffer, which the callback deletes only after the newer
+    buffer is complete. Every checkpoint unreadable is an error naming them all.
+    """
+    failures = []
+    for checkpoint in reversed(checkpoints):
+        try:
+            return checkpoint, algo_class.load(checkpoint, env=env)
+        except Exception as err:  # a truncated or foreign zip: SB3 raises ValueError, zipfile/torch others
+            failures.append(f"{checkpoint.name} ({type(err).__name__}: {err})")
+            print(f"--resume: skipping the unreadable checkpoint {checkpoint} ({type(err).__name__}: {err})", file=sys.stderr)
+    parser.error("--resume: no checkpoint in the run folder can be read: " + "; ".join(failures))
+
+
 def slim_teacher_zip(path: Path) -> None:
     """Rewrite a saved MOMPO zip with only the JSON data and the actor's weights.
 
@@ -402,8 +423,7 @@ def main(argv: list[str] | None = None) -> dict:
     env = Monitor(gym.make(env_id, **env_kwargs))
     checkpoints = sorted((run_dir / "checkpoints").glob("teacher_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     if (args.resume or args.export_only) and checkpoints:
-        latest = checkpoints[-1]
-        model: OffPolicyAlgorithm = algo_class.load(latest, env=env)
+        latest, model = load_latest_checkpoint(checkpoints, algo_class, env, parser)
         buffer = BufferCheckpoint.buffer_of(latest)
         if buffer.exists() and not args.export_only:
             try:
@@ -414,6 +434,14 @@ def main(argv: list[str] | None = None) -> dict:
                     "move it away to resume from the model alone (the buffer is then refilled)"
                 )
         elif not args.export_only:  # the model alone: refill the buffer, with its own policy, before training again
+            older = [c for c in checkpoints if c != latest and BufferCheckpoint.buffer_of(c).exists()]
+            if older:  # a run stopped while it wrote the newest buffer: say that the older one is there
+                print(
+                    f"--resume: {latest.name} has no replay buffer beside it, {older[-1].name} has one "
+                    f"({BufferCheckpoint.buffer_of(older[-1]).name}); resuming from {latest.name} with a refilled "
+                    f"buffer (move {latest.name} away to resume from {older[-1].name} and its buffer instead)",
+                    file=sys.stderr,
+                )
             model.learning_starts = model.num_timesteps + 5000
             if hasattr(model, "warmup_actions"):  # MOMPO (SB3's SAC would refill with uniform random actions)
                 model.warmup_actions = "policy"
@@ -477,7 +505,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.export_only:
         if not checkpoints:
             parser.error(f"--export-only: no checkpoint in {run_dir / 'checkpoints'}")
-        model = algo_class.load(checkpoints[-1], env=env)
+        # the model is the newest readable checkpoint, loaded above
     else:
         remaining = max(args.steps // repeat - model.num_timesteps, 0)
         model.learn(remaining, callback=callbacks, reset_num_timesteps=not args.resume, progress_bar=False)

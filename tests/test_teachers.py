@@ -422,3 +422,46 @@ def test_train_script_keeps_the_latest_buffer_and_resumes_with_it(tmp_path, caps
         main([*common, "--steps", "2400", "--resume"])
     err = capsys.readouterr().err
     assert "cannot read the replay buffer" in err and "teacher_replay_buffer_900_steps.pkl" in err
+
+
+def test_train_script_resume_skips_a_truncated_checkpoint_and_keeps_it(tmp_path, capsys):
+    """A run killed while SB3 wrote its newest checkpoint zip: ``--resume`` names that file and the error,
+    does not delete it, and continues from the one before it with that one's replay buffer; a newest
+    checkpoint without its buffer is named with the older one that has a buffer; none readable is an error."""
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    from mompo_teachers.train import main
+
+    common = ["point_mass-line-x", "--preset", "small-budget", "--eval-freq", "600", "--checkpoint-freq", "600",
+              "--eval-episodes", "1", "--out", str(tmp_path / "zoo"), "--runs", str(tmp_path / "runs"), "--slim",
+              "--run-name", "r", "--buffer", "all"]  # fmt: skip
+    main([*common, "--steps", "1200"])
+    checkpoints = tmp_path / "runs" / "r" / "checkpoints"
+    assert sorted(p.name for p in checkpoints.glob("teacher_*_steps.zip")) == [
+        "teacher_300_steps.zip",
+        "teacher_600_steps.zip",
+    ]
+    newest = checkpoints / "teacher_600_steps.zip"
+    newest.write_bytes(newest.read_bytes()[:1000])  # killed mid-write; its buffer was never written
+    (checkpoints / "teacher_replay_buffer_600_steps.pkl").unlink()
+    capsys.readouterr()
+    record = main([*common, "--steps", "1800", "--resume"])
+    out, err = capsys.readouterr()
+    assert f"skipping the unreadable checkpoint {newest}" in err
+    assert "resumed from" in out and "teacher_300_steps.zip at 300 steps" in out
+    MOMPO.load(newest)  # not deleted: the resumed run wrote a whole checkpoint over it when it got to 600 again
+    assert record["steps"] == 1800
+    # the 300-step buffer (299 transitions) was continued, not refilled (a refill would be at 599)
+    assert load_from_pkl(checkpoints / "teacher_replay_buffer_900_steps.pkl").pos == 299 + 599
+
+    (checkpoints / "teacher_replay_buffer_900_steps.pkl").unlink()  # newest zip fine, its buffer gone
+    main([*common, "--steps", "2000", "--resume"])
+    err = capsys.readouterr().err
+    assert "teacher_900_steps.zip has no replay buffer beside it, teacher_600_steps.zip has one" in err
+
+    for zip_file in checkpoints.glob("teacher_*_steps.zip"):
+        zip_file.write_bytes(b"not a zip")
+    with pytest.raises(SystemExit):
+        main([*common, "--steps", "2400", "--resume"])
+    err = capsys.readouterr().err
+    assert "no checkpoint in the run folder can be read" in err and "teacher_900_steps.zip" in err
