@@ -434,7 +434,7 @@ def main(argv: list[str] | None = None) -> dict:
                     "move it away to resume from the model alone (the buffer is then refilled)"
                 )
         elif not args.export_only:  # the model alone: refill the buffer, with its own policy, before training again
-            older = [c for c in checkpoints if c != latest and BufferCheckpoint.buffer_of(c).exists()]
+            older = [c for c in checkpoints[: checkpoints.index(latest)] if BufferCheckpoint.buffer_of(c).exists()]
             if older:  # a run stopped while it wrote the newest buffer: say that the older one is there
                 print(
                     f"--resume: {latest.name} has no replay buffer beside it, {older[-1].name} has one "
