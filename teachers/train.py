@@ -125,9 +125,14 @@ class BufferCheckpoint(CheckpointCallback):
 
 
 def load_latest_checkpoint(
-    checkpoints: list[Path], algo_class: type[OffPolicyAlgorithm], env: Any, parser: argparse.ArgumentParser
+    checkpoints: list[Path],
+    algo_class: type[OffPolicyAlgorithm],
+    env: Any,
+    parser: argparse.ArgumentParser,
+    flag: str = "--resume",
 ) -> tuple[Path, OffPolicyAlgorithm]:
-    """The newest checkpoint that loads, and its model, for ``--resume``.
+    """The newest checkpoint that loads, and its model, for ``--resume`` or ``--export-only`` (``flag``: the
+    option named in the messages).
 
     A run killed while SB3 wrote a checkpoint zip (written in place, not atomically) leaves a
     truncated newest file: it is skipped with a message naming it and the error, and not deleted
@@ -141,8 +146,8 @@ def load_latest_checkpoint(
             return checkpoint, algo_class.load(checkpoint, env=env)
         except Exception as err:  # a truncated or foreign zip: SB3 raises ValueError, zipfile/torch others
             failures.append(f"{checkpoint.name} ({type(err).__name__}: {err})")
-            print(f"--resume: skipping the unreadable checkpoint {checkpoint} ({type(err).__name__}: {err})", file=sys.stderr)
-    parser.error("--resume: no checkpoint in the run folder can be read: " + "; ".join(failures))
+            print(f"{flag}: skipping the unreadable checkpoint {checkpoint} ({type(err).__name__}: {err})", file=sys.stderr)
+    parser.error(f"{flag}: no checkpoint in the run folder can be read: " + "; ".join(failures))
 
 
 def slim_teacher_zip(path: Path) -> None:
@@ -423,7 +428,8 @@ def main(argv: list[str] | None = None) -> dict:
     env = Monitor(gym.make(env_id, **env_kwargs))
     checkpoints = sorted((run_dir / "checkpoints").glob("teacher_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     if (args.resume or args.export_only) and checkpoints:
-        latest, model = load_latest_checkpoint(checkpoints, algo_class, env, parser)
+        flag = "--export-only" if args.export_only else "--resume"
+        latest, model = load_latest_checkpoint(checkpoints, algo_class, env, parser, flag)
         buffer = BufferCheckpoint.buffer_of(latest)
         if buffer.exists() and not args.export_only:
             try:

@@ -447,7 +447,7 @@ def test_train_script_resume_skips_a_truncated_checkpoint_and_keeps_it(tmp_path,
     capsys.readouterr()
     record = main([*common, "--steps", "1800", "--resume"])
     out, err = capsys.readouterr()
-    assert f"skipping the unreadable checkpoint {newest}" in err
+    assert f"--resume: skipping the unreadable checkpoint {newest}" in err
     assert "resumed from" in out and "teacher_300_steps.zip at 300 steps" in out
     MOMPO.load(newest)  # not deleted: the resumed run wrote a whole checkpoint over it when it got to 600 again
     assert record["steps"] == 1800
@@ -464,4 +464,8 @@ def test_train_script_resume_skips_a_truncated_checkpoint_and_keeps_it(tmp_path,
     with pytest.raises(SystemExit):
         main([*common, "--steps", "2400", "--resume"])
     err = capsys.readouterr().err
-    assert "no checkpoint in the run folder can be read" in err and "teacher_900_steps.zip" in err
+    assert "--resume: no checkpoint in the run folder can be read" in err and "teacher_900_steps.zip" in err
+    with pytest.raises(SystemExit):  # the same under --export-only, which names its own option
+        main([*common, "--steps", "2400", "--export-only"])
+    err = capsys.readouterr().err
+    assert "--export-only: no checkpoint in the run folder can be read" in err and "--resume" not in err
