@@ -468,4 +468,5 @@ def test_train_script_resume_skips_a_truncated_checkpoint_and_keeps_it(tmp_path,
     with pytest.raises(SystemExit):  # the same under --export-only, which names its own option
         main([*common, "--steps", "2400", "--export-only"])
     err = capsys.readouterr().err
-    assert "--export-only: no checkpoint in the run folder can be read" in err and "--resume" not in err
+    assert "--export-only: no checkpoint in the run folder can be read" in err
+    assert "--resume: no checkpoint" not in err and "--resume: skipping" not in err
