@@ -5,7 +5,9 @@
 
 The policy acts with its deterministic action (the Gaussian's mean, tanh'd for a squashed one),
 in the env it was trained in: ``--action-repeat`` defaults to the shipped teacher's training
-repeat (its JSON), else 1. Episodes start from ``reset(seed=first_seed + i)``. Prints one JSON line.
+repeat (its JSON), else 1; ``--env-kwargs`` sets the env's other options (a JSON object, e.g.
+``'{"stand_margin": 0, "upright_margin": 0}'`` for the sparse stand reward). Episodes start from
+``reset(seed=first_seed + i)``. Prints one JSON line.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class Args:
     first_seed: int = 10_000
     action_repeat: int = dataclasses.field(default=0, metadata={"help": "0: the shipped teacher's training repeat, else 1"})
     threads: int = 1
+    env_kwargs: str = dataclasses.field(default="{}", metadata={"help": "the env's options as a JSON object"})
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -39,6 +42,14 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit("give one of --teacher NAME or --path FILE")
     if args.episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {args.episodes}")
+    try:
+        env_kwargs = json.loads(args.env_kwargs)
+    except json.JSONDecodeError as err:
+        raise SystemExit(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r} ({err})") from None
+    if not isinstance(env_kwargs, dict) or "action_repeat" in env_kwargs:
+        raise SystemExit(
+            f"--env-kwargs must be a JSON object without action_repeat (see --action-repeat), got {args.env_kwargs!r}"
+        )
     th.set_num_threads(args.threads)
     teacher = mompo_teachers.load(args.teacher) if args.teacher else Teacher.load(args.path)
     repeat = args.action_repeat or (mompo_teachers.action_repeat(args.teacher) if args.teacher else 1)
@@ -46,7 +57,7 @@ def main(argv: list[str] | None = None) -> dict:
     env_id = args.env or f"mompo/{args.teacher}-v0"
     if env_id not in gym.registry:
         raise SystemExit(f"unknown env {env_id!r}; pass --env, one of {sorted(mompo_envs.ENV_IDS)}")
-    env = gym.make(env_id, action_repeat=repeat)
+    env = gym.make(env_id, action_repeat=repeat, **env_kwargs)
     teacher.check_spaces(env.observation_space, env.action_space)
     returns, lengths = [], []
     for episode in range(args.episodes):
@@ -57,7 +68,7 @@ def main(argv: list[str] | None = None) -> dict:
             total, steps, done = total + float(reward), steps + 1, terminated or truncated
         returns.append(total)
         lengths.append(steps)
-    result = {"env": env_id, "action_repeat": repeat, "episodes": args.episodes, "first_seed": args.first_seed,
+    result = {"env": env_id, "action_repeat": repeat, "env_kwargs": env_kwargs, "episodes": args.episodes, "first_seed": args.first_seed,
               "return_mean": round(float(np.mean(returns)), 1), "return_std": round(float(np.std(returns)), 1),
               "episode_length_mean": float(np.mean(lengths))}  # fmt: skip
     print(json.dumps(result))

@@ -108,6 +108,9 @@ def test_evaluate_teacher_from_the_zip_alone():
     bad = subprocess.run([sys.executable, "examples/evaluate_teacher.py", "--teacher", "point_mass-line-x", "--episodes", "0"],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
     assert bad.returncode != 0 and "--episodes must be >= 1, got 0" in bad.stderr
+    bad = subprocess.run([sys.executable, "examples/evaluate_teacher.py", "--teacher", "point_mass-line-x", "--env-kwargs", "[1]"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert bad.returncode != 0 and "--env-kwargs must be a JSON object" in bad.stderr and "'[1]'" in bad.stderr
 
 
 def test_checkpoint_diagnostics_reads_a_run(tmp_path):
