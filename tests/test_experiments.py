@@ -266,3 +266,81 @@ def test_humanoid_figures_build_their_agents_on_the_preset_that_learns(tmp_path)
             env.close()
             labels.add((name, setting.label))
     assert len(labels) == 9  # 2 + 2 + 2 + 3 settings, each over its grid (bounds, sparsity)
+
+
+def test_a_killed_trial_resumes_from_its_checkpoint(tmp_path, monkeypatch):
+    """checkpoint_every: a trial that fails after its checkpoint resumes from it when run again (its earlier rows
+    kept, not redone; its training log continued), with a teacher; a bad or foreign checkpoint is an error naming
+    the file, and nothing is deleted; a finished trial leaves no checkpoint."""
+    from mompo_sb3.experiments import trial as trial_module
+    from mompo_sb3.experiments.trial import CheckpointError, run_trial
+
+    agent = {**TINY_AGENT, "buffer_size": 1000}
+    setting = Setting("taught", "mompo/point_mass-line-x-v0", agent=agent, teachers=(TeacherSpec("y", "point_mass-line-y"),))
+    budget = Budget(steps=300, eval_every=100, eval_episodes=1, seeds=1, checkpoint_every=150)
+    trial = Trial("tiny-ckpt", "small", setting, "taught", {}, 0, budget, ())
+    folder = tmp_path / trial.trial_id
+    real_evaluate, calls = trial_module.evaluate, []
+
+    def evaluate_then_die(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 4:  # the evaluation at 300 steps, after the checkpoint at 150
+            raise RuntimeError("killed")
+        return real_evaluate(*args, **kwargs)
+
+    monkeypatch.setattr(trial_module, "evaluate", evaluate_then_die)
+    with pytest.raises(RuntimeError, match="killed"):
+        run_trial(trial, folder)
+    assert json.loads((folder / "result.json").read_text())["status"] == "failed"
+    pointer = json.loads((folder / "checkpoint.json").read_text())
+    assert pointer["control_steps"] >= 150 and (folder / pointer["folder"] / "replay_buffer.pkl").is_file()
+    assert [p.name for p in folder.glob("checkpoint-*")] == [pointer["folder"]]  # only the newest kept
+    before = list(csv.DictReader((folder / "eval.csv").read_text().splitlines()))
+    assert [int(r["control_steps"]) for r in before] == [0, 100, 200]
+    logged = len(list(csv.DictReader((folder / "progress.csv").read_text().splitlines())))
+    monkeypatch.setattr(trial_module, "evaluate", real_evaluate)
+
+    # a checkpoint of another trial (another seed), one past the budget, a corrupt pointer: errors, nothing deleted
+    other = dataclasses.replace(trial, seed=1)
+    with pytest.raises(CheckpointError, match=r"of another trial \(differs in \['seed'\]\).*move .*checkpoint.json"):
+        run_trial(other, folder)
+    short = dataclasses.replace(trial, budget=dataclasses.replace(budget, steps=100))
+    with pytest.raises(CheckpointError, match=r"at 1[5-9]\d control steps, past the trial's budget of 100"):
+        run_trial(short, folder)
+    saved = (folder / "checkpoint.json").read_text()
+    (folder / "checkpoint.json").write_text("{not json")
+    with pytest.raises(CheckpointError, match=r"cannot read its checkpoint .*checkpoint.json.*start the trial over"):
+        run_trial(trial, folder)
+    assert (folder / pointer["folder"] / "model.zip").is_file()
+    (folder / "checkpoint.json").write_text(saved)
+
+    result = run_trial(trial, folder)
+    assert result["status"] == "done" and result["final"]["control_steps"] == 300
+    after = list(csv.DictReader((folder / "eval.csv").read_text().splitlines()))
+    assert [int(r["control_steps"]) for r in after] == [0, 100, 200, 300]
+    # the rows up to the checkpoint are the first segment's own (same wall clock), the 200 row is redone
+    assert [r["wall_s"] for r in after[:2]] == [r["wall_s"] for r in before[:2]]
+    assert float(after[-1]["wall_s"]) >= float(before[-1]["wall_s"])
+    # the training log: the first segment's rows up to the checkpoint, then the resumed run's (one per evaluation
+    # here: SB3's own dumps come every 4 episodes), with the teacher's temperature
+    log = list(csv.DictReader((folder / "progress.csv").read_text().splitlines()))
+    assert logged == 3 and [int(r["time/total_timesteps"]) for r in log] == [0, 100, 200, 300]
+    assert float(log[-1]["train/y/temperature"]) > 0 and float(log[-1]["eval/return_mean"]) == float(after[-1]["return_mean"])
+    assert not (folder / "checkpoint.json").exists() and not list(folder.glob("checkpoint-*"))
+    assert (folder / "model.zip").is_file()
+
+
+def test_checkpoint_every_in_the_budget_and_on_the_command_line(tmp_path):
+    assert all(
+        t.budget.checkpoint_every == t.budget.eval_every for t in expand(get_figure("humanoid-stand-stand-teacher"), "small")
+    )
+    assert expand(get_figure("point_mass-composition"), "small")[0].budget.checkpoint_every == 0
+    trials = expand(get_figure("humanoid-stand-stand-teacher"), "small", budget={"checkpoint_every": 0})
+    assert trials[0].budget.checkpoint_every == 0
+    with pytest.raises(ConfigError, match="budget checkpoint_every must be an integer >= 0, got -1"):
+        prepare("point_mass-composition", budget={"checkpoint_every": -1}, out=tmp_path)
+    assert cli_main(["run", "point_mass-composition", "--checkpoint-every", "-5", "--out", str(tmp_path)]) == 2
+    # an old sweep.json (no checkpoint_every) still loads
+    data = dataclasses.asdict(expand(get_figure("point_mass-composition"), "small")[0])
+    del data["budget"]["checkpoint_every"]
+    assert Trial.from_dict(data).budget.checkpoint_every == 0

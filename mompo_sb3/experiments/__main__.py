@@ -54,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--steps", type=int, default=None, help="env steps per trial (default: the scale's)")
         p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations (default: the scale's)")
         p.add_argument("--eval-episodes", type=int, default=None)
+        p.add_argument("--checkpoint-every", type=int, default=None, metavar="STEPS",
+                       help="env steps between a trial's checkpoints, from which a killed trial resumes when run "
+                       "again (0: none; default: the scale's, every evaluation for the humanoid figures)")  # fmt: skip
         p.add_argument("--out", type=Path, default=Path("outputs/experiments"))
         if name == "run":
             p.add_argument("--address", default=None, help="a Ray cluster's address (default: a local Ray on this machine)")
@@ -75,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         from mompo_sb3.experiments.sweep import prepare, run_ray, run_serial, write_sweep
 
         figure = get_figure(args.figure)
-        budget = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes}
+        budget = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
+                  "checkpoint_every": args.checkpoint_every}  # fmt: skip
         common = {"seeds": args.seeds, "grid": _grid(args.grid), "out": args.out, "budget": budget}
         subset = args.setting if args.command == "run" else None
         # the whole figure's trials: what the sweep folder's tables and figures describe

@@ -90,14 +90,22 @@ class Setting:
     teacher_epsilon: float | tuple[float, ...] | str = 0.1
 
 
+BUDGET_KEYS = ("steps", "eval_every", "eval_episodes", "seeds", "checkpoint_every")
+
+
 @dataclass(frozen=True)
 class Budget:
-    """How long each trial trains and how often it is evaluated (env steps are control steps)."""
+    """How long each trial trains and how often it is evaluated (env steps are control steps).
+
+    ``checkpoint_every``: control steps between a trial's checkpoints (model, replay buffer, rows so
+    far), from which a killed trial resumes when it is run again; 0: none (a killed trial starts over).
+    """
 
     steps: int
     eval_every: int
     eval_episodes: int = 10
     seeds: int = 10
+    checkpoint_every: int = 0
 
 
 @dataclass(frozen=True)
@@ -190,7 +198,7 @@ def expand(
     """Every trial of ``figure`` at ``scale``: settings x grid x seeds.
 
     ``seeds``, ``grid`` (values of the figure's own grid keys) and ``budget`` (``steps``, ``eval_every``,
-    ``eval_episodes``) override the figure's; ``settings`` (labels) keeps only those settings.
+    ``eval_episodes``, ``checkpoint_every``) override the figure's; ``settings`` (labels) keeps only those settings.
     """
     if scale not in figure.scales:
         raise ConfigError(f"figure {figure.name!r} has no scale {scale!r}; its scales: {sorted(figure.scales)}")
@@ -199,12 +207,13 @@ def expand(
     if seeds is not None:
         changes["seeds"] = seeds
     for key, value in changes.items():
-        if key not in ("steps", "eval_every", "eval_episodes", "seeds"):
-            raise ConfigError(f"unknown budget key {key!r}; allowed: steps, eval_every, eval_episodes, seeds")
+        if key not in BUDGET_KEYS:
+            raise ConfigError(f"unknown budget key {key!r}; allowed: {', '.join(BUDGET_KEYS)}")
         if value is None:
             continue
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ConfigError(f"budget {key} must be an integer >= 1, got {value!r}")
+        least = 0 if key == "checkpoint_every" else 1
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ConfigError(f"budget {key} must be an integer >= {least}, got {value!r}")
         the_budget = dataclasses.replace(the_budget, **{key: value})
     budget_ = the_budget
     the_grid = dict(figure.grid)

@@ -42,9 +42,11 @@ STAND_THEN_WALK = TeacherSpec(
 #: 0.33x of SAC, with a teacher, 1 thread beside two runs), 20 about twice as much (0.60x).
 HUMANOID_PRESET = "small-budget-sac"
 HUMANOID_AGENT = {"n_action_samples": 8}
+#: Humanoid trials outlast a session (~1,000 s per 50k control steps per 1-thread trial here): each checkpoints
+#: at every evaluation, and a killed one resumes from there when run again.
 HUMANOID_SCALES = {
-    "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3),
-    "paper": Budget(steps=5_000_000, eval_every=100_000, eval_episodes=10, seeds=10),
+    "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3, checkpoint_every=50_000),
+    "paper": Budget(steps=5_000_000, eval_every=100_000, eval_episodes=10, seeds=10, checkpoint_every=100_000),
 }
 SPARSITY = {"env.stand_margin": [0.35, 0.0], "env.upright_margin": [1.9, 0.0]}
 
@@ -284,8 +286,8 @@ _add(
             ),
         ),
         scales={
-            "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3),
-            "paper": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=10),
+            "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3, checkpoint_every=50_000),
+            "paper": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=10, checkpoint_every=50_000),
         },
     )
 )

@@ -1,10 +1,16 @@
 """One trial: train one seed of one setting, evaluate it periodically, write its results.
 
 A trial's folder holds ``eval.csv`` (one row per evaluation, flushed as it goes: progress is
-visible while it runs), ``trajectories.csv`` (the final evaluation's positions, for figures that
-measure ``final_distance``) and, last, ``result.json`` (status ``done`` or ``failed`` with the
-error): only trials with a ``result.json`` of status ``done`` enter the aggregates, so a killed
-trial leaves no half-counted result.
+visible while it runs), ``progress.csv`` (the agent's training log: SB3's logger, e.g. the
+temperatures and KLs of ``train/``, every 4 episodes and at each evaluation), ``trajectories.csv`` (the final
+evaluation's positions, for figures that measure ``final_distance``) and, last, ``result.json``
+(status ``done`` or ``failed`` with the error): only trials with a ``result.json`` of status
+``done`` enter the aggregates, so a killed trial leaves no half-counted result.
+
+With ``Budget.checkpoint_every``, a trial also writes ``checkpoint-N/`` (the model with its
+optimisers and RNG states, the replay buffer, and the rows of both logs so far; N agent steps)
+and then ``checkpoint.json`` naming it (the older folder is removed only after that): run again,
+a killed or failed trial resumes from there, and the checkpoint is removed when the trial is done.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import time
 import traceback
 from collections.abc import Callable
@@ -117,6 +124,17 @@ def build_agent(setting: Setting, seed: int, env, cache_dir: Path | None):
     return MOMPO("MlpPolicy", env, seed=seed, **kwargs)
 
 
+def load_agent(setting: Setting, path: Path, env):
+    """A saved agent of a setting (its class), on ``env``."""
+    if setting.algo == "sac":
+        from stable_baselines3 import SAC
+
+        return SAC.load(path, env=env)
+    from mompo_sb3.mompo import MOMPO
+
+    return MOMPO.load(path, env=env)
+
+
 def _diag_gaussian_kl(mu_p, std_p, mu_q, std_q) -> np.ndarray:  # KL(p || q) per state, summed over dimensions
     var_p, var_q = std_p**2, std_q**2
     return (np.log(std_q / std_p) + (var_p + (mu_p - mu_q) ** 2) / (2 * var_q) - 0.5).sum(-1)
@@ -192,7 +210,8 @@ def run_trial(
     threads: int = 1,
     cache_dir: Path | None = None,
 ) -> dict:
-    """Train and evaluate one trial; returns (and writes) its result. Finished trials are not redone.
+    """Train and evaluate one trial; returns (and writes) its result. Finished trials are not redone;
+    an unfinished one with a checkpoint resumes from it.
 
     A trial that raises is recorded as ``failed`` with its message (``result.json``) and the error re-raised.
     """
@@ -214,7 +233,117 @@ def run_trial(
         )  # fmt: skip
         raise
     _write_json(trial_dir / "result.json", result)
+    remove_checkpoints(trial_dir)  # done: the model is saved, the buffer no longer needed
     return result
+
+
+class CheckpointError(RuntimeError):
+    """A trial's checkpoint that cannot be read, or that belongs to another trial."""
+
+
+#: Budget keys a checkpoint may differ in from the trial resuming from it (a longer trial continues).
+_RESUMABLE_CHANGES = ("steps", "checkpoint_every")
+
+
+def _comparable(trial: dict) -> dict:
+    data = json.loads(json.dumps(trial, default=str))
+    for key in _RESUMABLE_CHANGES:
+        data["budget"].pop(key, None)
+    return data
+
+
+def read_checkpoint(trial_dir: Path, trial: Trial) -> tuple[Path, dict] | None:
+    """The trial's checkpoint folder and its state, or None when it has none.
+
+    A pointer or state that cannot be read, a checkpoint of another trial (other settings, seed,
+    evaluation schedule) or one past the trial's budget is a :class:`CheckpointError` naming the
+    file and what to do; nothing is deleted.
+    """
+    pointer = trial_dir / "checkpoint.json"
+    if not pointer.is_file():
+        return None
+    try:
+        folder = trial_dir / json.loads(pointer.read_text())["folder"]
+        state = json.loads((folder / "state.json").read_text())
+        missing = [n for n in ("model.zip",) if not (folder / n).is_file()]
+        if missing:
+            raise FileNotFoundError(f"{folder / missing[0]} is missing")
+    except (OSError, KeyError, TypeError, json.JSONDecodeError) as err:
+        raise CheckpointError(
+            f"trial {trial.trial_id}: cannot read its checkpoint ({pointer}: {type(err).__name__}: {err}); "
+            f"move {pointer} away to start the trial over"
+        ) from err
+    ours, theirs = _comparable(trial.to_dict()), _comparable(state.get("trial", {}))
+    if ours != theirs:
+        keys = sorted(k for k in set(ours) | set(theirs) if ours.get(k) != theirs.get(k))
+        raise CheckpointError(
+            f"trial {trial.trial_id}: its checkpoint {folder} is of another trial (differs in {keys}); "
+            f"only {list(_RESUMABLE_CHANGES)} of the budget may change: move {pointer} away to start the trial over"
+        )
+    if state["control_steps"] > trial.budget.steps:
+        raise CheckpointError(
+            f"trial {trial.trial_id}: its checkpoint {folder} is at {state['control_steps']} control steps, past "
+            f"the trial's budget of {trial.budget.steps}: give --steps >= {state['control_steps']}, or move {pointer} "
+            "away to start the trial over"
+        )
+    return folder, state
+
+
+def write_checkpoint(model, trial_dir: Path, state: dict) -> Path:
+    """``checkpoint-N/`` (written under a temporary name, then renamed), then ``checkpoint.json`` naming it,
+    then the older checkpoint folders removed: a trial killed at any point leaves one whole checkpoint."""
+    name = f"checkpoint-{state['agent_steps']}"
+    folder, partial = trial_dir / name, trial_dir / f".{name}.partial"
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir()
+    model.save(partial / "model.zip")
+    if getattr(model, "replay_buffer", None) is not None:
+        model.save_replay_buffer(partial / "replay_buffer.pkl")
+    _write_json(partial / "state.json", state)
+    shutil.rmtree(folder, ignore_errors=True)
+    os.replace(partial, folder)
+    _write_json(trial_dir / "checkpoint.json", {"folder": name, "agent_steps": state["agent_steps"],
+                                                "control_steps": state["control_steps"]})  # fmt: skip
+    remove_checkpoints(trial_dir, keep=name)
+    return folder
+
+
+def remove_checkpoints(trial_dir: Path, keep: str | None = None) -> None:
+    for old in trial_dir.glob("checkpoint-*"):
+        if old.name != keep and old.is_dir():
+            shutil.rmtree(old)
+    if keep is None:
+        (trial_dir / "checkpoint.json").unlink(missing_ok=True)
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    """The rows, their keys in order of first appearance, rewritten whole (a reader never sees half a row)."""
+    fields: dict[str, None] = {}
+    for row in rows:
+        fields.update(dict.fromkeys(row))
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(fields))
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, path)
+
+
+def training_logger(path: Path, rows: list[dict]):
+    """An SB3 logger writing ``path`` (the rows so far, one more at each dump; new keys widen the header)."""
+    from stable_baselines3.common.logger import KVWriter, Logger
+
+    class TrainingLog(KVWriter):
+        def write(self, key_values: dict, key_excluded: dict, step: int = 0) -> None:
+            row = {}
+            for key, value in key_values.items():
+                if "csv" in (key_excluded.get(key) or ()):
+                    continue
+                row[key] = value.item() if hasattr(value, "item") else value
+            rows.append(row)
+            _write_csv(path, rows)
+
+    return Logger(folder=str(path.parent), output_formats=[TrainingLog()])
 
 
 def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path | None, started: float) -> dict:
@@ -224,13 +353,34 @@ def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path 
 
     th.set_num_threads(threads)
     setting, budget = trial.setting, trial.budget
+    checkpoint = read_checkpoint(trial_dir, trial)  # before anything is built: a bad one fails at once
     env = Monitor(make_env(setting))
     repeat = suite_action_repeat(env) or 1  # control steps per agent step (suite envs); 1 for other envs
-    model = build_agent(setting, trial.seed, env, cache_dir)
     cache: dict[str, Any] = {"cache_dir": cache_dir}
-    eval_path = trial_dir / "eval.csv"
+    eval_path, log_path = trial_dir / "eval.csv", trial_dir / "progress.csv"
     rows: list[dict] = []
+    log_rows: list[dict] = []
     traj: list[dict] = []
+    next_eval, next_checkpoint = budget.eval_every, budget.checkpoint_every
+    if checkpoint is None:
+        model = build_agent(setting, trial.seed, env, cache_dir)
+    else:
+        folder, state = checkpoint
+        model = load_agent(setting, folder / "model.zip", env)
+        if (folder / "replay_buffer.pkl").is_file():
+            try:
+                model.load_replay_buffer(folder / "replay_buffer.pkl")
+            except Exception as err:  # a truncated or foreign pickle
+                raise CheckpointError(
+                    f"trial {trial.trial_id}: cannot read the replay buffer {folder / 'replay_buffer.pkl'} "
+                    f"({type(err).__name__}: {err}); move {trial_dir / 'checkpoint.json'} away to start the trial over"
+                ) from err
+        rows, log_rows, traj = list(state["rows"]), list(state["log_rows"]), list(state["traj"])
+        next_eval, next_checkpoint = state["next_eval"], state["next_checkpoint"]
+        started = time.time() - state["wall_s"]  # the wall clock of the segments before counts
+        _write_csv(eval_path, rows)  # the rows past the checkpoint (if any) are redone
+        print(f"  {trial.trial_id}: resuming from {folder.name} ({state['control_steps']} control steps)", flush=True)
+    model.set_logger(training_logger(log_path, log_rows))
 
     def record(control_steps: int, agent_steps: int) -> dict:
         nonlocal traj
@@ -239,30 +389,39 @@ def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path 
         row = {"control_steps": control_steps, "agent_steps": agent_steps, "wall_s": round(eval_started - started, 2),
                "updates": int(getattr(model, "_n_updates", 0)), **row}  # fmt: skip
         rows.append(row)
-        fields = list(rows[0])
-        with open(eval_path, "w", newline="") as f:  # rewritten whole each time: a reader never sees half a row
-            writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
-            writer.writeheader()
-            writer.writerows(rows)
+        _write_csv(eval_path, rows)
+        # the training log gets a row at each evaluation too (SB3 dumps every 4 episodes: none in a short trial)
+        model.logger.record("time/total_timesteps", agent_steps)
+        model.logger.record("eval/return_mean", row["return_mean"])
+        model.logger.dump(step=agent_steps)
         if report is not None:
             report({k: v for k, v in row.items() if not k.startswith("final_distance_")})
         return row
 
     class Evaluate(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.next_eval = budget.eval_every
-
         def _on_step(self) -> bool:
+            nonlocal next_eval
             control = self.num_timesteps * repeat
-            if control >= self.next_eval:
+            if control >= next_eval:
                 record(control, self.num_timesteps)
-                self.next_eval += budget.eval_every
+                next_eval += budget.eval_every
             return True
 
-    record(0, 0)
+        def _on_rollout_end(self) -> None:  # the step's transition is in the buffer; its update not yet done
+            nonlocal next_checkpoint
+            control = self.num_timesteps * repeat
+            if budget.checkpoint_every and control >= next_checkpoint and control < budget.steps:
+                while next_checkpoint <= control:
+                    next_checkpoint += budget.checkpoint_every
+                state = {"trial": trial.to_dict(), "agent_steps": self.num_timesteps, "control_steps": control,
+                         "wall_s": time.time() - started, "next_eval": next_eval, "next_checkpoint": next_checkpoint,
+                         "rows": rows, "log_rows": log_rows, "traj": traj}  # fmt: skip
+                write_checkpoint(self.model, trial_dir, state)
+
+    if checkpoint is None:
+        record(0, 0)
     agent_steps = -(-budget.steps // repeat)
-    model.learn(agent_steps, callback=Evaluate())
+    model.learn(max(agent_steps - model.num_timesteps, 0), callback=Evaluate(), reset_num_timesteps=checkpoint is None)
     final = (
         rows[-1]
         if rows[-1]["agent_steps"] == model.num_timesteps
