@@ -226,10 +226,13 @@ def test_custom_value_objective_is_logged_by_name():
 @pytest.mark.slow
 @pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
 def test_learns_pendulum():
-    """CI-sized learning check: Pendulum-v1 mean return >= -300 after 6k steps."""
+    """CI-sized learning check: Pendulum-v1 mean return >= -300 after 6k steps. Eight sampled actions per state
+    instead of the paper's 20 (the update's time goes to the target critic over them): half the time, and
+    -167.1 / -146.4 / -122.7 at seeds 0 / 1 / 2 (1 thread, 2026-12-22)."""
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
-        v_min=-1500.0, v_max=0.0, learning_rate=3e-4, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
+        v_min=-1500.0, v_max=0.0, learning_rate=3e-4, n_action_samples=8,
+        policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
     )  # fmt: skip
     model.learn(6000)
     mean_return, std_return = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)

@@ -296,31 +296,13 @@ def test_small_budget_sac_preset_learns_pendulum():
 
 @pytest.mark.slow
 @pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
-def test_small_budget_simba_preset_learns_pendulum():
-    """CI-sized learning check of the ``small-budget-simba`` preset (the stand teacher's): its levers as they are
-    (observation normalisation, SimBa's critic with the action at its input, fp32), with a narrower critic and
-    actor, one update per step and no compilation: >= -300 after 6k steps."""
-    import gymnasium as gym
-    from stable_baselines3.common.evaluation import evaluate_policy
-
-    model = MOMPO.preset(
-        "small-budget-simba", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
-        compile_update=False,
-        policy_kwargs=dict(critic_encoder={"width": 128, "blocks": 1, "expansion": 2, "action_input": "encoder"},
-                           net_arch=dict(pi=[64, 64], qf=[128])),
-    )  # fmt: skip
-    assert model.policy.obs_normalizer is not None and model.policy.critic.members[0].action_input == "encoder"
-    model.learn(6000)
-    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
-    assert mean_return >= -300, mean_return
-
-
-@pytest.mark.slow
-@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
 def test_small_budget_simba_narrow_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-simba-narrow`` preset (the stand teacher's since run 46): its
     critic as it is (width 128, expansion 4, a 128 head, the action at its input), its one update per agent step,
-    with a smaller actor and no compilation: >= -300 after 6k steps (-120.7 when the check was written)."""
+    with a smaller actor and no compilation: >= -300 after 6k steps (-120.7 when the check was written, -161.1 on
+    2026-12-22). It stands for ``small-budget-simba`` as well (the same levers: observation normalisation, SimBa's
+    critic with the action at its input, fp32; only the widths and the update ratio differ), whose own Pendulum
+    check it replaced (CI time)."""
     import gymnasium as gym
     from stable_baselines3.common.evaluation import evaluate_policy
 
@@ -329,6 +311,8 @@ def test_small_budget_simba_narrow_preset_learns_pendulum():
         policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128])),
     )  # fmt: skip
     assert model.train_freq.frequency == 1 and model.policy.critic.members[0].embed.out_features == 128
+    assert model.policy.obs_normalizer is not None and model.policy.critic.members[0].action_input == "encoder"
+    assert not (model.bf16_target or model.bf16_critic)
     model.learn(6000)
     mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
     assert mean_return >= -300, mean_return
