@@ -265,9 +265,8 @@ def read_checkpoint(trial_dir: Path, trial: Trial) -> tuple[Path, dict] | None:
     try:
         folder = trial_dir / json.loads(pointer.read_text())["folder"]
         state = json.loads((folder / "state.json").read_text())
-        missing = [n for n in ("model.zip",) if not (folder / n).is_file()]
-        if missing:
-            raise FileNotFoundError(f"{folder / missing[0]} is missing")
+        if not (folder / "model.zip").is_file():
+            raise FileNotFoundError(f"{folder / 'model.zip'} is missing")
     except (OSError, KeyError, TypeError, json.JSONDecodeError) as err:
         raise CheckpointError(
             f"trial {trial.trial_id}: cannot read its checkpoint ({pointer}: {type(err).__name__}: {err}); "
