@@ -191,6 +191,8 @@ SAC_PRESET_LEVERS = {
     # the small-budget-simba-narrow preset (run 46's: small-budget-simba-w128-e4-h128 below, at one update per
     # agent step, which does not change one update's cost)
     "small-budget-simba-narrow": dict(_NARROW),
+    # its expansion-2 form (run 59's: small-budget-simba-w128-e2-h128 below at one update per agent step)
+    "small-budget-simba-narrow-e2": dict(PRESETS["small-budget-simba-narrow-e2"].kwargs),
     # narrower SimBa critics (the preset's block at width 128, expansion 2 or 4, and a 128 or 256 head): the
     # preset's design at about the matrix-product work of SAC's 256x256 critics
     **{

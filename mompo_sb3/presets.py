@@ -171,6 +171,17 @@ PRESETS["small-budget-simba-narrow"] = Preset(
     kwargs=on_top(PRESETS["small-budget-simba"].kwargs, NARROW_SIMBA_KWARGS),
     env_kwargs=_SAC.env_kwargs,
 )
+#: humanoid run 59's ``--set`` override on ``small-budget-simba-narrow`` (docs/results/humanoid-stand/scripts/run59.sh)
+NARROW_E2_KWARGS: dict[str, Any] = {
+    "policy_kwargs": {"critic_encoder": {"width": 128, "blocks": 1, "expansion": 2, "action_input": "encoder"}},
+}
+PRESETS["small-budget-simba-narrow-e2"] = Preset(
+    "small-budget-simba-narrow-e2",
+    "small-budget-simba-narrow with the residual block's expansion 2 (128 -> 256 -> 128): SAC's 256x256 critics' "
+    "matrix-product work and about SAC's update time; humanoid run 59's configuration (measured on seed 0 only).",
+    kwargs=on_top(PRESETS["small-budget-simba-narrow"].kwargs, NARROW_E2_KWARGS),
+    env_kwargs=_SAC.env_kwargs,
+)
 
 
 def get_preset(name: str) -> Preset:

@@ -156,6 +156,22 @@ def test_update_speed_narrow_preset_variant_is_the_preset():
     assert (variant["train_freq"], older["train_freq"]) == (1, 2)
 
 
+def test_update_speed_narrow_e2_variant_is_the_preset_and_the_w128_e2_h128_update():
+    """``small-budget-simba-narrow-e2`` in ``update_speed.py`` is the preset of that name, the same update as
+    ``small-budget-simba-w128-e2-h128`` (``train_freq`` aside), and the narrow preset with the block's expansion 2."""
+    import update_speed
+
+    from mompo_sb3.presets import PRESETS
+
+    variant = update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow-e2"]
+    assert variant == dict(PRESETS["small-budget-simba-narrow-e2"].kwargs)
+    older = update_speed.SAC_PRESET_LEVERS["small-budget-simba-w128-e2-h128"]
+    assert {k: v for k, v in variant.items() if k != "train_freq"} == {k: v for k, v in older.items() if k != "train_freq"}
+    narrow = update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow"]
+    encoder = {**narrow["policy_kwargs"]["critic_encoder"], "expansion": 2}
+    assert variant == {**narrow, "policy_kwargs": {**narrow["policy_kwargs"], "critic_encoder": encoder}}
+
+
 def test_update_speed_cheaper_narrow_variants_each_change_one_setting():
     """``small-budget-simba-narrow-{one-critic,b128,pi128}`` are the narrow preset with one setting changed each (the
     priced candidates of docs/benchmarks.md's twentieth-session table), nothing else."""

@@ -240,6 +240,25 @@ def test_small_budget_simba_narrow_preset_is_the_stand_teacher_s_command(source)
     assert PRESETS["small-budget-simba-narrow"].env_kwargs == {"action_repeat": 2}
 
 
+def test_small_budget_simba_narrow_e2_preset_is_run_59s_command():
+    """``small-budget-simba-narrow-e2`` is ``small-budget-simba-narrow`` with humanoid run 59's ``--set`` override
+    (run59.sh: the residual block's expansion 2), and builds that block (128 -> 256 -> 128) in both critics."""
+    overrides = run_script_overrides("run59.sh")
+    assert overrides["policy_kwargs"]["critic_encoder"]["expansion"] == 2
+    recorded, _ = build_preset_kwargs("small-budget-simba-narrow", "Pendulum-v1", None, overrides)
+    preset, _ = build_preset_kwargs("small-budget-simba-narrow-e2", "Pendulum-v1", None, {})
+    assert recorded == preset
+    assert PRESETS["small-budget-simba-narrow-e2"].env_kwargs == {"action_repeat": 2}
+    model = MOMPO.preset("small-budget-simba-narrow-e2", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
+    members = list(model.policy.critic.members)
+    assert len(members) == 2
+    for member in members:
+        (block,) = member.blocks
+        assert (member.embed.out_features, block.up.out_features, block.down.out_features) == (128, 256, 128)
+        assert member.action_input == "encoder"
+    assert model.train_freq.frequency == 1 and model.policy.obs_normalizer is not None
+
+
 def test_small_budget_simba_narrow_preset_builds_two_width_128_critics():
     model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
     members = list(model.policy.critic.members)
