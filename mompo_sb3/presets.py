@@ -46,6 +46,12 @@ action repeat 2). On humanoid-stand, seed 0, it reached 672.1 at 550k control st
 shipped stand teacher). On seeds 1 and 2 it learns more slowly (482.0 and 572.4 at 650k, runs 47-48; seed 2 alone on
 2 cores, run 50: 533.4 at 700k in 2.01 h; seed 1 alone on 2 cores, run 52: 512.5 at 1M in 3.75 h). With a batch of 128 (half the update's
 products) it learned more slowly on seed 0: 480.8 at 600k against 771.7 (run 51).
+
+``small-budget-simba-narrow-e2`` is ``small-budget-simba-narrow`` with the residual block at expansion 2 (128 -> 256 ->
+128; humanoid run 59's command): SAC's critics' matrix-product work (0.84 GFLOP per update) and 0.79x the narrow
+preset's update (16.9 against 21.4 ms, 1.15x SB3's SAC, ``docs/benchmarks.md``). On humanoid-stand, seed 0, it learned
+more slowly per control step (375.9 at 600k against 771.7) and faster per hour: 703.9 at 700k control steps in
+1.55 h, 757.7 at 1M in 2.21 h on 2 cores. Its other seeds are not measured.
 """
 
 from __future__ import annotations
