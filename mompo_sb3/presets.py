@@ -154,13 +154,21 @@ SIMBA_KWARGS: dict[str, Any] = {
     "bf16_target": False,
     "bf16_critic": False,
 }
-_SAC = PRESETS["small-budget-sac"]
-PRESETS["small-budget-simba"] = Preset(
+
+
+def add_preset_on(base: str, name: str, description: str, extra: Mapping[str, Any]) -> Preset:
+    """Register ``name``: the preset ``base`` with ``extra``'s settings winning (:func:`on_top`), its env options kept."""
+    preset = Preset(name, description, kwargs=on_top(PRESETS[base].kwargs, extra), env_kwargs=PRESETS[base].env_kwargs)
+    PRESETS[name] = preset
+    return preset
+
+
+add_preset_on(
+    "small-budget-sac",
     "small-budget-simba",
     "small-budget-sac with observation normalisation and SimBa's critic (the observation and the action through one "
     "residual LayerNorm block, width 256), fp32: the shipped humanoid-stand teacher's configuration.",
-    kwargs=on_top(_SAC.kwargs, SIMBA_KWARGS),
-    env_kwargs=_SAC.env_kwargs,
+    SIMBA_KWARGS,
 )
 #: humanoid run 46's ``--set`` overrides on ``small-budget-simba`` (docs/results/humanoid-stand/scripts/run46.sh)
 NARROW_SIMBA_KWARGS: dict[str, Any] = {
@@ -170,23 +178,23 @@ NARROW_SIMBA_KWARGS: dict[str, Any] = {
     },
     "train_freq": 1,
 }
-PRESETS["small-budget-simba-narrow"] = Preset(
+add_preset_on(
+    "small-budget-simba",
     "small-budget-simba-narrow",
     "small-budget-simba with a narrower SimBa critic (the block at width 128, expansion 4, a 128 head: about SAC's "
     "256x256 critics' work) and one update per agent step (0.5 per control step): humanoid run 46's configuration.",
-    kwargs=on_top(PRESETS["small-budget-simba"].kwargs, NARROW_SIMBA_KWARGS),
-    env_kwargs=_SAC.env_kwargs,
+    NARROW_SIMBA_KWARGS,
 )
 #: humanoid run 59's ``--set`` override on ``small-budget-simba-narrow`` (docs/results/humanoid-stand/scripts/run59.sh)
 NARROW_E2_KWARGS: dict[str, Any] = {
     "policy_kwargs": {"critic_encoder": {"width": 128, "blocks": 1, "expansion": 2, "action_input": "encoder"}},
 }
-PRESETS["small-budget-simba-narrow-e2"] = Preset(
+add_preset_on(
+    "small-budget-simba-narrow",
     "small-budget-simba-narrow-e2",
     "small-budget-simba-narrow with the residual block's expansion 2 (128 -> 256 -> 128): SAC's 256x256 critics' "
     "matrix-product work and about SAC's update time; humanoid run 59's configuration (measured on seed 0 only).",
-    kwargs=on_top(PRESETS["small-budget-simba-narrow"].kwargs, NARROW_E2_KWARGS),
-    env_kwargs=_SAC.env_kwargs,
+    NARROW_E2_KWARGS,
 )
 
 
