@@ -156,14 +156,14 @@ SIMBA_KWARGS: dict[str, Any] = {
 }
 
 
-def add_preset_on(base: str, name: str, description: str, extra: Mapping[str, Any]) -> Preset:
+def _add_preset_on(base: str, name: str, description: str, extra: Mapping[str, Any]) -> Preset:
     """Register ``name``: the preset ``base`` with ``extra``'s settings winning (:func:`on_top`), its env options kept."""
     preset = Preset(name, description, kwargs=on_top(PRESETS[base].kwargs, extra), env_kwargs=PRESETS[base].env_kwargs)
     PRESETS[name] = preset
     return preset
 
 
-add_preset_on(
+_add_preset_on(
     "small-budget-sac",
     "small-budget-simba",
     "small-budget-sac with observation normalisation and SimBa's critic (the observation and the action through one "
@@ -178,7 +178,7 @@ NARROW_SIMBA_KWARGS: dict[str, Any] = {
     },
     "train_freq": 1,
 }
-add_preset_on(
+_add_preset_on(
     "small-budget-simba",
     "small-budget-simba-narrow",
     "small-budget-simba with a narrower SimBa critic (the block at width 128, expansion 4, a 128 head: about SAC's "
@@ -187,9 +187,9 @@ add_preset_on(
 )
 #: humanoid run 59's ``--set`` override on ``small-budget-simba-narrow`` (docs/results/humanoid-stand/scripts/run59.sh)
 NARROW_E2_KWARGS: dict[str, Any] = {
-    "policy_kwargs": {"critic_encoder": {"width": 128, "blocks": 1, "expansion": 2, "action_input": "encoder"}},
+    "policy_kwargs": {"critic_encoder": {**NARROW_SIMBA_KWARGS["policy_kwargs"]["critic_encoder"], "expansion": 2}},
 }
-add_preset_on(
+_add_preset_on(
     "small-budget-simba-narrow",
     "small-budget-simba-narrow-e2",
     "small-budget-simba-narrow with the residual block's expansion 2 (128 -> 256 -> 128): SAC's 256x256 critics' "

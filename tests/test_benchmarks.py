@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import pytest
 import torch as th
 from helpers import small_model
 
@@ -142,39 +143,29 @@ def test_update_speed_narrow_simba_variant_is_run_46s_command():
                                                            "action_input": "encoder"}  # fmt: skip
 
 
-def test_update_speed_narrow_preset_variant_is_the_preset():
-    """``small-budget-simba-narrow`` in ``update_speed.py`` is the preset of that name, and the same update as
-    ``small-budget-simba-w128-e4-h128`` (the two differ in ``train_freq`` alone, which one update's cost does not see)."""
+@pytest.mark.parametrize(
+    ("name", "older_name"),
+    [("small-budget-simba-narrow", "small-budget-simba-w128-e4-h128"),
+     ("small-budget-simba-narrow-e2", "small-budget-simba-w128-e2-h128")],
+)  # fmt: skip
+def test_update_speed_narrow_preset_variant_is_the_preset(name, older_name):
+    """``small-budget-simba-narrow`` (and its ``-e2`` form) in ``update_speed.py`` is the preset of that name, and the
+    same update as ``small-budget-simba-w128-e4-h128`` (``-e2-h128``): they differ in ``train_freq`` alone, which one
+    update's cost does not see."""
     import update_speed
 
     from mompo_sb3.presets import PRESETS
 
-    variant = update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow"]
-    assert variant == dict(PRESETS["small-budget-simba-narrow"].kwargs)
-    older = update_speed.SAC_PRESET_LEVERS["small-budget-simba-w128-e4-h128"]
+    variant = update_speed.SAC_PRESET_LEVERS[name]
+    assert variant == dict(PRESETS[name].kwargs)
+    older = update_speed.SAC_PRESET_LEVERS[older_name]
     assert {k: v for k, v in variant.items() if k != "train_freq"} == {k: v for k, v in older.items() if k != "train_freq"}
     assert (variant["train_freq"], older["train_freq"]) == (1, 2)
 
 
-def test_update_speed_narrow_e2_variant_is_the_preset_and_the_w128_e2_h128_update():
-    """``small-budget-simba-narrow-e2`` in ``update_speed.py`` is the preset of that name, the same update as
-    ``small-budget-simba-w128-e2-h128`` (``train_freq`` aside), and the narrow preset with the block's expansion 2."""
-    import update_speed
-
-    from mompo_sb3.presets import PRESETS
-
-    variant = update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow-e2"]
-    assert variant == dict(PRESETS["small-budget-simba-narrow-e2"].kwargs)
-    older = update_speed.SAC_PRESET_LEVERS["small-budget-simba-w128-e2-h128"]
-    assert {k: v for k, v in variant.items() if k != "train_freq"} == {k: v for k, v in older.items() if k != "train_freq"}
-    narrow = update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow"]
-    encoder = {**narrow["policy_kwargs"]["critic_encoder"], "expansion": 2}
-    assert variant == {**narrow, "policy_kwargs": {**narrow["policy_kwargs"], "critic_encoder": encoder}}
-
-
 def test_update_speed_cheaper_narrow_variants_each_change_one_setting():
-    """``small-budget-simba-narrow-{one-critic,b128,pi128}`` are the narrow preset with one setting changed each (the
-    priced candidates of docs/benchmarks.md's twentieth-session table), nothing else."""
+    """``small-budget-simba-narrow-{one-critic,b128,pi128,e2}`` are the narrow preset with one setting changed each (the
+    priced candidates of docs/benchmarks.md's twentieth-session table, and run 59's expansion 2), nothing else."""
     import update_speed
 
     from mompo_sb3.presets import PRESETS
@@ -184,6 +175,12 @@ def test_update_speed_cheaper_narrow_variants_each_change_one_setting():
         "one-critic": {"policy_kwargs": {**preset["policy_kwargs"], "n_critics": 1}},
         "b128": {"batch_size": 128},
         "pi128": {"policy_kwargs": {**preset["policy_kwargs"], "net_arch": {"pi": [128, 128], "qf": [128]}}},
+        "e2": {
+            "policy_kwargs": {
+                **preset["policy_kwargs"],
+                "critic_encoder": {**preset["policy_kwargs"]["critic_encoder"], "expansion": 2},
+            }
+        },
     }
     for suffix, change in changes.items():
         assert update_speed.SAC_PRESET_LEVERS[f"small-budget-simba-narrow-{suffix}"] == {**preset, **change}, suffix

@@ -5,7 +5,7 @@
 # timed 1.00x SAC's against the preset's 1.27x (update_speed.py's small-budget-simba-w128-e2-h128, twentieth session):
 # the cheapest two-critic form of the design whose learning was not measured. The question: does it learn seed 0 as
 # run 46 did (563.8 at the 2-hour mark, 672.1 at 550k control steps), so that a preset at SAC's update cost reaches
-# >= 600 within 2 hours? A session holds ~2 hours of it: stopped by hand after the evaluation past the 2-hour mark.
+# >= 600 within 2 hours? It ran to 1M in 2.21 h (thirty-third session); now the small-budget-simba-narrow-e2 preset.
 cd /work/main && source .venv/bin/activate && export MUJOCO_GL=egl
 mkdir -p runs
 nohup python -m mompo_teachers.train humanoid-stand --preset small-budget-simba-narrow \
