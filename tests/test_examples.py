@@ -22,6 +22,31 @@ def run_example(*args: str, timeout: int = 600) -> str:
     return result.stdout
 
 
+def test_plot_curves_table_of_targets(tmp_path):
+    """``--table`` reads the targets off the evaluations: the last one inside the wall-clock budget, the first at or
+    over the threshold, the one at the step budget, the best; a run that stopped early or never reached the
+    threshold says so, and no figure is written."""
+    header = "control_steps,agent_steps,updates,wall_s,return_mean,return_std\n"
+    rows = {
+        "fast": ["500000,0,0,3600,599.99,1", "600000,0,0,7000,640.05,1", "700000,0,0,7300,700,1",
+                 "1000000,0,0,9000,650,1"],
+        "slow": ["500000,0,0,5000,100,1", "650000,0,0,7500,427.53,1"],
+    }  # fmt: skip
+    for name, lines in rows.items():
+        (tmp_path / f"{name}.csv").write_text(header + "\n".join(lines) + "\n")
+    out = run_example("examples/plot_curves.py", "--table", "--runs", str(tmp_path / "fast.csv"),
+                      str(tmp_path / "slow.csv"), "--labels", "A", "B", "--out", str(tmp_path / "x.png"))  # fmt: skip
+    lines = out.strip().splitlines()
+    assert lines[0] == "| run | at the 2-hour mark | first >= 600 | at 1M control steps | best |"
+    assert lines[2] == (
+        "| A | 640.1 at 600k (1.94 h) | 640.1 at 600k (1.94 h) | 650.0 at 1000k (2.50 h) | 700.0 at 700k (2.03 h) |"
+    )
+    assert lines[3] == (
+        "| B | 100.0 at 500k (1.39 h) | **not reached** (run to 650k) | not run (stopped at 650k) | 427.5 at 650k (2.08 h) |"
+    )
+    assert not (tmp_path / "x.png").exists()
+
+
 def test_plot_curves_legend_inside_or_below(tmp_path):
     """Both panels from eval.csv files (a run folder, or the CSV itself as committed under docs/results);
     ``--legend below`` puts every label (the published points too) under the panels, in a taller figure than the
