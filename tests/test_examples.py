@@ -47,6 +47,18 @@ def test_plot_curves_table_of_targets(tmp_path):
     assert not (tmp_path / "x.png").exists()
 
 
+def test_docs_seed_table_is_the_csvs():
+    """docs/humanoid.md's "Every seed at a glance" is what seed_table.sh reads off the committed eval CSVs today: a
+    run added to the script, or a CSV re-exported, without the page regenerated fails here."""
+    import os
+
+    result = subprocess.run(["bash", "docs/results/humanoid-stand/scripts/seed_table.sh"], cwd=ROOT, text=True,
+                            capture_output=True, env={**os.environ, "PYTHON": sys.executable}, timeout=120)  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    table = result.stdout.strip()
+    assert table.count("\n") >= 3 and table in (ROOT / "docs/humanoid.md").read_text()
+
+
 def test_plot_curves_legend_inside_or_below(tmp_path):
     """Both panels from eval.csv files (a run folder, or the CSV itself as committed under docs/results);
     ``--legend below`` puts every label (the published points too) under the panels, in a taller figure than the
