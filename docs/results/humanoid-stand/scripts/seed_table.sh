@@ -8,8 +8,10 @@ exec "${PYTHON:-.venv/bin/python}" examples/plot_curves.py --table --runs \
     $D/eval_run49-simba-narrow-sign-relu_s0.csv $D/eval_run46-simba-w128-train-freq1_s0.csv \
     $D/eval_run52-simba-narrow-2threads_s1.csv $D/eval_run56-simba-narrow-2threads_s2.csv \
     $D/eval_run55-simba-narrow-2threads_s3.csv $D/eval_run58-simba-narrow-2threads_s4.csv \
-    $D/eval_run59-simba-narrow-e2-2threads_s0.csv $D/eval_run60-simba-narrow-e2-2threads_s1.csv "$@" --labels \
+    $D/eval_run59-simba-narrow-e2-2threads_s0.csv $D/eval_run60-simba-narrow-e2-2threads_s1.csv \
+    $D/eval_run61-simba-narrow-e2-2threads_s2.csv "$@" --labels \
     "\`small-budget-simba-narrow\`, seed 0 (run 49)" "\`small-budget-simba-narrow\`, seed 0 (run 46: the older update, a slower day)" \
     "\`small-budget-simba-narrow\`, seed 1 (run 52)" "\`small-budget-simba-narrow\`, seed 2 (run 56)" \
     "\`small-budget-simba-narrow\`, seed 3 (run 55)" "\`small-budget-simba-narrow\`, seed 4 (run 58)" \
-    "\`small-budget-simba-narrow-e2\`, seed 0 (run 59)" "\`small-budget-simba-narrow-e2\`, seed 1 (run 60)"
+    "\`small-budget-simba-narrow-e2\`, seed 0 (run 59)" "\`small-budget-simba-narrow-e2\`, seed 1 (run 60)" \
+    "\`small-budget-simba-narrow-e2\`, seed 2 (run 61)"
