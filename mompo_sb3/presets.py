@@ -51,8 +51,9 @@ products) it learned more slowly on seed 0: 480.8 at 600k against 771.7 (run 51)
 128; humanoid run 59's command): SAC's critics' matrix-product work (0.84 GFLOP per update) and 0.79x the narrow
 preset's update (16.9 against 21.4 ms, 1.15x SB3's SAC, ``docs/benchmarks.md``). On humanoid-stand, seed 0, it learned
 more slowly per control step (375.9 at 600k against 771.7) and faster per hour: 703.9 at 700k control steps in
-1.55 h, 757.7 at 1M in 2.21 h on 2 cores; on seed 1 (run 60) 665.8 at 750k in 1.96 h and 834.4 at 850k; on seed 2
-(run 61) it stayed at the floor to 800k (9.0; the narrow preset's seed 2: 612.0 at 1M). Seeds 3-4 are not measured.
+1.55 h, 757.7 at 1M in 2.21 h on 2 cores. Its other seeds vary widely (seed 1 over 600 within 2 hours, seed 2 still
+at the floor at 800k): every seed of both narrow presets is in ``docs/humanoid.md``, "Every seed at a glance", a
+table generated from the committed eval CSVs.
 """
 
 from __future__ import annotations
@@ -194,8 +195,7 @@ _add_preset_on(
     "small-budget-simba-narrow",
     "small-budget-simba-narrow-e2",
     "small-budget-simba-narrow with the residual block's expansion 2 (128 -> 256 -> 128): SAC's 256x256 critics' "
-    "matrix-product work and about SAC's update time; humanoid run 59's configuration (>= 600 on seeds 0 and 1; "
-    "seed 2 at the floor to 800k).",
+    "matrix-product work and about SAC's update time; humanoid run 59's configuration.",
     NARROW_E2_KWARGS,
 )
 
