@@ -41,6 +41,10 @@ SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
 BOOTSTRAP_POLICIES = ("target", "online")
 #: What acts during the ``learning_starts`` warm-up (``MOMPO(warmup_actions=...)``).
 WARMUP_ACTIONS = ("uniform", "policy")
+#: ``reward_scale="auto"``: the least mean absolute reward it divides by (so at most 100x), and how often (updates)
+#: it re-reads the replay buffer.
+REWARD_SCALE_FLOOR = 0.01
+REWARD_SCALE_PERIOD = 1000
 
 
 class UpdateFunctions(NamedTuple):
@@ -126,6 +130,14 @@ class MOMPO(OffPolicyAlgorithm):
         value 1 or ``<init>``, at ``learning_rate``) so that the entropy tracks ``target_entropy``.
         Logged as ``train/entropy`` and ``train/entropy_coef``.
     :param target_entropy: the learned alpha's target, ``"auto"`` (SAC's ``-dim(A)``) or a float.
+    :param reward_scale: ``None`` (default): the rewards as stored. A float > 0 multiplies every reward
+        column of each sampled batch (the critics then learn ``reward_scale`` times the return: scale
+        ``v_min``/``v_max`` with it for a categorical critic). ``"auto"`` (MR.Q's reward scaling, scalar
+        critics only): each column is divided by its mean absolute reward over the replay buffer, at
+        least ``REWARD_SCALE_FLOOR`` (so at most 1 / floor times), recomputed every
+        ``REWARD_SCALE_PERIOD`` updates, so that the critic's values stay ~1 / (1 - gamma) whether the
+        rewards are 0.01 (a humanoid on the floor) or 1 per step. The buffer keeps the env's rewards;
+        logged as ``train/reward_scale`` (the task column's).
     :param soft_target: with ``entropy_coef`` set, the task critic also learns SAC's soft value: its
         bootstrap gains ``gamma^n * alpha * H(s')`` (``H`` the target policy's entropy at s', estimated
         from the N samples), so the E-step and the pathwise step see a value that includes the future
@@ -229,6 +241,7 @@ class MOMPO(OffPolicyAlgorithm):
         reparam_value_objectives: bool = False,
         entropy_coef: float | str | None = None,
         target_entropy: float | str = "auto",
+        reward_scale: float | str | None = None,
         soft_target: bool = False,
         task_fit: bool = True,
         bootstrap_policy: str = "target",
@@ -286,6 +299,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.reparam_value_objectives = bool(reparam_value_objectives)
         self.entropy_coef = entropy_coef
         self.target_entropy = target_entropy
+        self.reward_scale = reward_scale
         self.soft_target = soft_target
         self.task_fit = task_fit
         self.bootstrap_policy = bootstrap_policy
@@ -358,6 +372,19 @@ class MOMPO(OffPolicyAlgorithm):
             raise ValueError("reparam_value_objectives=True has no effect without reparam_weight > 0 "
                              f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         entropy_init = self._entropy_setting()[0]  # raises on a bad entropy_coef / target_entropy
+        scale = self.reward_scale
+        if scale == "auto":
+            critic_type = (self.policy_kwargs or {}).get("critic_type", "categorical")
+            if critic_type != "scalar":
+                raise ValueError(
+                    "reward_scale='auto' changes the rewards' scale as the buffer fills: it needs a scalar critic "
+                    f"(policy_kwargs critic_type='scalar'), got critic_type={critic_type!r} (its support v_min/v_max "
+                    "is fixed in reward units; pass a float reward_scale and scale v_min/v_max with it)"
+                )
+        elif scale is not None and not (
+            isinstance(scale, (int, float)) and not isinstance(scale, bool) and scale > 0 and math.isfinite(scale)
+        ):
+            raise ValueError(f"reward_scale must be None, 'auto' or a finite number > 0, got {scale!r}")
         if not isinstance(self.soft_target, bool):
             raise ValueError(f"soft_target must be True or False, got {self.soft_target!r}")
         if self.soft_target and entropy_init is None:
@@ -517,7 +544,12 @@ class MOMPO(OffPolicyAlgorithm):
         try:
             for _ in range(gradient_steps):
                 replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+                scale = self.reward_scales()
+                if scale is not None:
+                    replay_data = replay_data._replace(rewards=replay_data.rewards * scale)
                 stats.append(self._gradient_step(replay_data))
+                if scale is not None:
+                    stats[-1]["reward_scale"] = scale.reshape(-1)[0]
                 self._n_updates += 1
                 if self._n_updates % self.target_update_period == 0:
                     self._update_targets()
@@ -526,6 +558,24 @@ class MOMPO(OffPolicyAlgorithm):
                 th.set_flush_denormal(False)
         if stats:
             self._record({name: th.stack([s[name] for s in stats]).mean(dim=0) for name in stats[0]})
+
+    def reward_scales(self) -> th.Tensor | None:
+        """The multiplier of each reward column at this update (``reward_scale``), [R] on the device, or None:
+        divide the critics' values by it for reward units."""
+        setting = getattr(self, "reward_scale", None)  # zips saved before the option load without it
+        if setting is None:
+            return None
+        if setting != "auto":
+            return th.tensor(float(setting), device=self.device)
+        cached = getattr(self, "_reward_scale_cache", None)
+        if cached is None or self._n_updates % REWARD_SCALE_PERIOD == 0:
+            buffer = self.replay_buffer
+            filled = buffer.buffer_size if buffer.full else buffer.pos  # type: ignore[union-attr]
+            rewards = buffer.rewards[:filled].reshape(filled * buffer.n_envs, -1)  # type: ignore[union-attr]
+            mean_abs = np.abs(rewards, dtype=np.float64).mean(axis=0) if filled else np.ones(rewards.shape[1])
+            scales = 1.0 / np.maximum(mean_abs, REWARD_SCALE_FLOOR)
+            cached = self._reward_scale_cache = th.as_tensor(scales, dtype=th.float32, device=self.device)
+        return cached
 
     def _update_targets(self) -> None:
         """Hard copy (``tau >= 1``) or Polyak average of every online/target pair, as one foreach call
@@ -733,6 +783,7 @@ class MOMPO(OffPolicyAlgorithm):
             "_low_precision_target",
             "_update",
             "_batch_norm_stats",
+            "_reward_scale_cache",
             "_target_update_params",
         ]
 

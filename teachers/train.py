@@ -173,7 +173,8 @@ def slim_teacher_zip(path: Path) -> None:
 
 
 def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) -> tuple[float, float]:
-    """(mean task Q, mean Monte Carlo discounted return) over the first half of one stochastic episode.
+    """(mean task Q, mean Monte Carlo discounted return) over the first half of one stochastic episode, both in
+    reward units (a ``reward_scale`` divided out of Q).
 
     Q(s_t, a_t) with a_t the action taken (the policy's own sample; with several critics the
     lowest member's, as the target and the E-step use); the return-to-go is
@@ -200,6 +201,9 @@ def critic_check(model: MOMPO, env, seed: int, horizon_fraction: float = 0.5) ->
         act_t = th.as_tensor(policy.scale_action(np.asarray(actions[:keep])), dtype=th.float32)
         features = policy.extract_features(obs_t, policy.critic_features_extractor)
         q = policy.lowest_q(model.critic(features, act_t))  # the task head's lowest member, as the target uses
+    scales = model.reward_scales()
+    if scales is not None:  # the critic learns scaled returns: compare in reward units
+        q = q / scales.reshape(-1)[0].cpu()
     return float(q.mean()), float(returns[:keep].mean())
 
 
