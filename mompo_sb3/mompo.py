@@ -137,7 +137,9 @@ class MOMPO(OffPolicyAlgorithm):
         least ``REWARD_SCALE_FLOOR`` (so at most 1 / floor times), recomputed every
         ``REWARD_SCALE_PERIOD`` updates, so that the critic's values stay ~1 / (1 - gamma) whether the
         rewards are 0.01 (a humanoid on the floor) or 1 per step. The buffer keeps the env's rewards;
-        logged as ``train/reward_scale`` (the task column's).
+        logged as ``train/reward_scale`` (the task column's); ``train/<objective>/q_mean`` is then in the
+        scaled units (:meth:`reward_scales` divides them out). ``"auto"`` reads the stored rewards, so do
+        not combine it with ``VecNormalize(norm_reward=True)`` (which scales them again at sampling).
     :param soft_target: with ``entropy_coef`` set, the task critic also learns SAC's soft value: its
         bootstrap gains ``gamma^n * alpha * H(s')`` (``H`` the target policy's entropy at s', estimated
         from the N samples), so the E-step and the pathwise step see a value that includes the future
