@@ -567,9 +567,11 @@ class MOMPO(OffPolicyAlgorithm):
         setting = getattr(self, "reward_scale", None)  # zips saved before the option load without it
         if setting is None:
             return None
-        if setting != "auto":
-            return th.tensor(float(setting), device=self.device)
         cached = getattr(self, "_reward_scale_cache", None)
+        if setting != "auto":  # a fixed multiplier: one tensor, made again only if the setting changes
+            if cached is None or cached.numel() != 1 or cached.item() != float(setting):
+                cached = self._reward_scale_cache = th.tensor([float(setting)], device=self.device)
+            return cached
         if cached is None or self._n_updates % REWARD_SCALE_PERIOD == 0:
             buffer = self.replay_buffer
             filled = buffer.buffer_size if buffer.full else buffer.pos  # type: ignore[union-attr]
