@@ -35,6 +35,13 @@ def inverse_softplus_dual(value: float) -> float:
     return y + math.log(-math.expm1(-y))  # log(exp(y) - 1), stable for large y
 
 
+def inverse_softplus_dual_tensor(values: th.Tensor) -> th.Tensor:
+    """:func:`inverse_softplus_dual` elementwise, floored at ``DUAL_PARAMETER_FLOOR`` (values at or below
+    the offset map to the floor)."""
+    y = (values - _DUAL_OFFSET).clamp_min(1e-30)
+    return (y + th.log(-th.expm1(-y))).clamp_min(DUAL_PARAMETER_FLOOR)
+
+
 # --------------------------------------------------------------------------- critic
 def categorical_l2_project(
     next_probs: th.Tensor,  # [..., A] distribution over `atoms` at s'

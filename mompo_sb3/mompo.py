@@ -126,8 +126,10 @@ class MOMPO(OffPolicyAlgorithm):
     :param entropy_coef: ``None`` (default, the paper's): no entropy term. With ``reparam_weight`` > 0,
         the pathwise step maximises SAC's soft value ``Q_task - alpha log pi(a|s')`` instead of
         ``Q_task`` (``log pi`` of the squashed action with ``squash_actions``): a float alpha >= 0
-        (reward units) fixed, or ``"auto"`` / ``"auto_<init>"`` learned as SAC learns it (initial
-        value 1 or ``<init>``, at ``learning_rate``) so that the entropy tracks ``target_entropy``.
+        (the critic's units) fixed, or ``"auto"`` / ``"auto_<init>"`` learned as SAC learns it (initial
+        value 1 or ``<init>``, at ``learning_rate``) so that the entropy tracks ``target_entropy``. The
+        critic's units are reward units times ``reward_scale`` when set (with ``"auto"``, the first read's:
+        alpha then stays the same in reward units as the scale moves).
         Logged as ``train/entropy`` and ``train/entropy_coef``.
     :param target_entropy: the learned alpha's target, ``"auto"`` (SAC's ``-dim(A)``) or a float.
     :param reward_scale: ``None`` (default): the rewards as stored. A float > 0 multiplies every reward
@@ -136,7 +138,9 @@ class MOMPO(OffPolicyAlgorithm):
         critics only): each column is divided by its mean absolute reward over the replay buffer, at
         least ``REWARD_SCALE_FLOOR`` (so at most 1 / floor times), recomputed every
         ``REWARD_SCALE_PERIOD`` updates, so that the critic's values stay ~1 / (1 - gamma) whether the
-        rewards are 0.01 (a humanoid on the floor) or 1 per step. The buffer keeps the env's rewards;
+        rewards are 0.01 (a humanoid on the floor) or 1 per step; at each new read the critics' outputs
+        (online and target), the reward objectives' temperatures and the entropy coefficient are multiplied
+        by new / old, so no value changes in reward units. The buffer keeps the env's rewards;
         logged as ``train/reward_scale`` (the task column's); ``train/<objective>/q_mean`` is then in the
         scaled units (:meth:`reward_scales` divides them out). ``"auto"`` reads the stored rewards, so do
         not combine it with ``VecNormalize(norm_reward=True)`` (which scales them again at sampling).
@@ -302,6 +306,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.entropy_coef = entropy_coef
         self.target_entropy = target_entropy
         self.reward_scale = reward_scale
+        self._reward_scale_values: np.ndarray | None = None  # "auto": the scales the critics' values are in (saved)
         self.soft_target = soft_target
         self.task_fit = task_fit
         self.bootstrap_policy = bootstrap_policy
@@ -511,6 +516,7 @@ class MOMPO(OffPolicyAlgorithm):
         for objective in self.value_objectives:
             objective.to(self.device)
         self._low_precision_target = None  # built at the first update (after any load)
+        self._reward_scale_cache = None  # "auto": read from the buffer at the first update (after any load)
         self._update = None  # the update's functions, built at the first update (after any load)
 
     def _create_aliases(self) -> None:
@@ -544,8 +550,11 @@ class MOMPO(OffPolicyAlgorithm):
         stats: list[dict[str, th.Tensor]] = []
         flushing = self.flush_denormal and th.set_flush_denormal(True)
         try:
+            auto_scale = getattr(self, "reward_scale", None) == "auto"
             for _ in range(gradient_steps):
                 replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+                if auto_scale and (self._reward_scale_cache is None or self._n_updates % REWARD_SCALE_PERIOD == 0):
+                    self._refresh_reward_scales()
                 scale = self.reward_scales()
                 if scale is not None:
                     replay_data = replay_data._replace(rewards=replay_data.rewards * scale)
@@ -562,8 +571,9 @@ class MOMPO(OffPolicyAlgorithm):
             self._record({name: th.stack([s[name] for s in stats]).mean(dim=0) for name in stats[0]})
 
     def reward_scales(self) -> th.Tensor | None:
-        """The multiplier of each reward column at this update (``reward_scale``), [R] on the device, or None:
-        divide the critics' values by it for reward units."""
+        """The multiplier of each reward column (``reward_scale``), [C] on the device, or None: divide the
+        critics' values by it for reward units. With ``"auto"``: the one the critics' values are in (the last
+        read of the buffer; before any update, the buffer's mean as it is now)."""
         setting = getattr(self, "reward_scale", None)  # zips saved before the option load without it
         if setting is None:
             return None
@@ -572,14 +582,41 @@ class MOMPO(OffPolicyAlgorithm):
             if cached is None or cached.numel() != 1 or cached.item() != float(setting):
                 cached = self._reward_scale_cache = th.tensor([float(setting)], device=self.device)
             return cached
-        if cached is None or self._n_updates % REWARD_SCALE_PERIOD == 0:
-            buffer = self.replay_buffer
-            filled = buffer.buffer_size if buffer.full else buffer.pos  # type: ignore[union-attr]
-            rewards = buffer.rewards[:filled].reshape(filled * buffer.n_envs, -1)  # type: ignore[union-attr]
-            mean_abs = np.abs(rewards, dtype=np.float64).mean(axis=0) if filled else np.ones(rewards.shape[1])
-            scales = 1.0 / np.maximum(mean_abs, REWARD_SCALE_FLOOR)
-            cached = self._reward_scale_cache = th.as_tensor(scales, dtype=th.float32, device=self.device)
-        return cached
+        if cached is not None:
+            return cached
+        values = getattr(self, "_reward_scale_values", None)  # loaded: the units the saved critics are in
+        if values is None:
+            values = self._buffer_reward_scales()
+        return th.as_tensor(values, dtype=th.float32, device=self.device)
+
+    def _buffer_reward_scales(self) -> np.ndarray:
+        """1 / max(mean |r|, floor) per reward column of the replay buffer, [C] float64 (1 while it is empty)."""
+        buffer = self.replay_buffer
+        filled = buffer.buffer_size if buffer.full else buffer.pos  # type: ignore[union-attr]
+        rewards = buffer.rewards[:filled].reshape(filled * buffer.n_envs, -1)  # type: ignore[union-attr]
+        mean_abs = np.abs(rewards, dtype=np.float64).mean(axis=0) if filled else np.ones(rewards.shape[1])
+        return 1.0 / np.maximum(mean_abs, REWARD_SCALE_FLOOR)
+
+    def _refresh_reward_scales(self) -> None:
+        """``reward_scale="auto"``: read the buffer's scales again and move everything in the critics' units to
+        them, so that no value changes in reward units (MR.Q converts its target network's values from the old
+        scale to the new one for the same reason): each reward head's outputs, online and target, its
+        temperature, and the entropy coefficient (the task's units) are multiplied by new / old. Without
+        it the critic would carry the old scale's values into its bootstrap for ~1 / (1 - gamma) target periods."""
+        scales = self._buffer_reward_scales()
+        previous = getattr(self, "_reward_scale_values", None)
+        if previous is not None and np.shape(previous) == scales.shape and not np.array_equal(previous, scales):
+            ratio = scales / np.asarray(previous, dtype=np.float64)
+            heads = [o.reward_index for o in self.reward_objectives]
+            temperatures = [ratio[o.reward_index] if isinstance(o, RewardObjective) else 1.0 for o in self.objectives]
+            self.policy.rescale_values(
+                th.as_tensor(ratio[heads], dtype=th.float32, device=self.device),
+                th.as_tensor(temperatures, dtype=th.float32, device=self.device),
+            )
+            if self._low_precision_target is not None:
+                self._low_precision_target.refresh()
+        self._reward_scale_values = scales
+        self._reward_scale_cache = th.as_tensor(scales, dtype=th.float32, device=self.device)
 
     def _update_targets(self) -> None:
         """Hard copy (``tau >= 1``) or Polyak average of every online/target pair, as one foreach call

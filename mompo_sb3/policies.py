@@ -20,7 +20,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 from torch.nn import functional as F
 
-from mompo_sb3.losses import inverse_softplus_dual, make_atoms, softplus_dual
+from mompo_sb3.losses import inverse_softplus_dual, inverse_softplus_dual_tensor, make_atoms, softplus_dual
 from mompo_sb3.runtime import CompiledOrEager
 
 DEFAULT_POLICY_ARCH = (256, 256, 256)
@@ -739,6 +739,35 @@ class MOMPOPolicy(BasePolicy):
     @property
     def scalar_critic(self) -> bool:
         return self.critic_type == "scalar"
+
+    @th.no_grad()
+    def rescale_values(self, head_factors: th.Tensor, temperature_factors: th.Tensor) -> None:
+        """Multiply each reward head's values by its factor ([R], > 0), in the online and the target critics
+        (their output layers: exact for a scalar critic), the temperatures by ``temperature_factors`` ([K]) and
+        the entropy coefficient by the task head's factor: a change of the rewards' units
+        (``MOMPO(reward_scale="auto")``) that leaves every value the same in reward units. Optimiser states
+        are kept (Adam's steps are invariant to a gradient's scale)."""
+        if not self.scalar_critic:
+            raise ValueError(
+                f"only a scalar critic's values rescale exactly, this policy's critic_type is {self.critic_type!r}"
+            )
+        if head_factors.shape != (self.n_reward_heads,) or temperature_factors.shape != (self.n_objectives,):
+            raise ValueError(f"rescale_values needs [{self.n_reward_heads}] head and [{self.n_objectives}] temperature "
+                             f"factors, got {tuple(head_factors.shape)} and {tuple(temperature_factors.shape)}")  # fmt: skip
+        if not (bool((head_factors > 0).all()) and bool((temperature_factors > 0).all())):
+            raise ValueError(
+                f"rescale_values' factors must be > 0, got {head_factors.tolist()}, {temperature_factors.tolist()}"
+            )
+        for critic in (self.critic, self.critic_target):
+            for member in critic.members if isinstance(critic, CriticEnsemble) else [critic]:
+                logits = member.logits
+                logits.weight.view(member.n_heads, member.n_atoms, -1).mul_(head_factors.view(-1, 1, 1))
+                logits.bias.view(member.n_heads, member.n_atoms).mul_(head_factors.view(-1, 1))
+        parameter = self.duals.temperature_parameter
+        rescaled = inverse_softplus_dual_tensor(softplus_dual(parameter) * temperature_factors)
+        parameter.copy_(th.where(temperature_factors == 1, parameter, rescaled))
+        if self.log_entropy_coef is not None:
+            self.log_entropy_coef.add_(th.log(head_factors[0]))
 
     def critic_values(self, output: th.Tensor) -> th.Tensor:
         """The critic's Q from its output ``[..., H, A]``: the mean over the atoms (categorical), or

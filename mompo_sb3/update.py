@@ -254,7 +254,7 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
     loss, with each value objective's ``Q_k`` weighted by ``eta_task / eta_k``.
 
     With ``config.entropy_bonus`` the task's value is SAC's soft one, ``Q_task - alpha log pi(a|s')``
-    (alpha = ``exp(policy.log_entropy_coef)``, in reward units, detached here; ``log pi`` of the
+    (alpha = ``exp(policy.log_entropy_coef)``, in the critic's units, detached here; ``log pi`` of the
     squashed action with tanh policies, :meth:`MOMPOPolicy.action_log_prob`): the bonus keeps the
     policy's means off the tanh's flat ends and its stddev from shrinking faster than the critic
     learns. Returns (loss, the sample's ``log pi`` [B] or None without the bonus).
