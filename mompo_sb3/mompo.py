@@ -213,6 +213,7 @@ class MOMPO(OffPolicyAlgorithm):
     critic: DistributionalCritic | EncodedCritic | CriticEnsemble
     critic_target: DistributionalCritic | EncodedCritic | CriticEnsemble
     _low_precision_target: LowPrecisionCritic | AutocastCritic | None
+    _reward_scale_cache: th.Tensor | None
     _update: UpdateFunctions | None
 
     def __init__(
