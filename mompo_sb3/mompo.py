@@ -552,11 +552,13 @@ class MOMPO(OffPolicyAlgorithm):
         flushing = self.flush_denormal and th.set_flush_denormal(True)
         try:
             auto_scale = getattr(self, "reward_scale", None) == "auto"
+            scale = None if auto_scale else self.reward_scales()  # a fixed multiplier: one tensor per call
             for _ in range(gradient_steps):
                 replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-                if auto_scale and (self._reward_scale_cache is None or self._n_updates % REWARD_SCALE_PERIOD == 0):
-                    self._refresh_reward_scales()
-                scale = self.reward_scales()
+                if auto_scale:
+                    if self._reward_scale_cache is None or self._n_updates % REWARD_SCALE_PERIOD == 0:
+                        self._refresh_reward_scales()
+                    scale = self._reward_scale_cache
                 if scale is not None:
                     replay_data = replay_data._replace(rewards=replay_data.rewards * scale)
                 stats.append(self._gradient_step(replay_data))
@@ -578,11 +580,9 @@ class MOMPO(OffPolicyAlgorithm):
         setting = getattr(self, "reward_scale", None)  # zips saved before the option load without it
         if setting is None:
             return None
+        if setting != "auto":  # a fixed multiplier
+            return th.tensor([float(setting)], device=self.device)
         cached = getattr(self, "_reward_scale_cache", None)
-        if setting != "auto":  # a fixed multiplier: one tensor, made again only if the setting changes
-            if cached is None or cached.numel() != 1 or cached.item() != float(setting):
-                cached = self._reward_scale_cache = th.tensor([float(setting)], device=self.device)
-            return cached
         if cached is not None:
             return cached
         values = getattr(self, "_reward_scale_values", None)  # loaded: the units the saved critics are in
