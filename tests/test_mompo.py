@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
-from helpers import SMALL, params_of, same_params, small_model
+from helpers import SMALL, params_of, same_params, seeded_return, small_model
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -235,9 +235,9 @@ def test_learns_pendulum():
         policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
     )  # fmt: skip
     model.learn(6000)
-    mean_return, std_return = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
-    print(f"Pendulum-v1 after 6000 steps: {mean_return:.1f} +- {std_return:.1f}")
-    assert mean_return >= -300
+    mean_return = seeded_return(model)
+    print(f"Pendulum-v1 after 6000 steps: {mean_return:.1f}")
+    assert mean_return >= -300, mean_return
 
 
 def test_multi_reward_buffer_task_column_equals_sb3_n_step_buffer():

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch as th
-from helpers import small_model, squashed_log_prob
+from helpers import seeded_return, small_model, squashed_log_prob
 from torch import nn
 
 from mompo_sb3 import MOMPO, Teacher
@@ -299,9 +299,6 @@ def test_small_budget_sac_preset_learns_pendulum():
     smaller networks, one update per step, fp32 and no compilation (on networks this small the speed options cost
     more than they save): >= -300 after 6k steps. It stands for run 23's recipe as well (the scalar critics,
     ``task_fit=False`` and the learned entropy it shares), whose own Pendulum check it replaced (CI time)."""
-    import gymnasium as gym
-    from stable_baselines3.common.evaluation import evaluate_policy
-
     model = MOMPO.preset(
         "small-budget-sac", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
         compile_update=False, bf16_target=False, bf16_critic=False,
@@ -309,7 +306,7 @@ def test_small_budget_sac_preset_learns_pendulum():
     )  # fmt: skip
     assert (model.bootstrap_policy, model.policy.torso, model.policy.actor_heads) == ("online", "relu", "sac")
     model.learn(6000)
-    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
+    mean_return = seeded_return(model)
     assert mean_return >= -300, mean_return
 
 
@@ -322,9 +319,6 @@ def test_small_budget_simba_narrow_preset_learns_pendulum():
     2026-12-22). It stands for ``small-budget-simba`` as well (the same levers: observation normalisation, SimBa's
     critic with the action at its input, fp32; only the widths and the update ratio differ), whose own Pendulum
     check it replaced (CI time)."""
-    import gymnasium as gym
-    from stable_baselines3.common.evaluation import evaluate_policy
-
     model = MOMPO.preset(
         "small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, compile_update=False,
         policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128])),
@@ -333,5 +327,5 @@ def test_small_budget_simba_narrow_preset_learns_pendulum():
     assert model.policy.obs_normalizer is not None and model.policy.critic.members[0].action_input == "encoder"
     assert not (model.bf16_target or model.bf16_critic)
     model.learn(6000)
-    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=10, deterministic=True)
+    mean_return = seeded_return(model)
     assert mean_return >= -300, mean_return

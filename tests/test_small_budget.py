@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from helpers import params_of, same_params, small_model
+from helpers import params_of, same_params, seeded_return, small_model
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, Teacher
@@ -331,8 +331,6 @@ def test_small_budget_preset_learns_pendulum():
     critic where the CPU has native bf16, fp32 elsewhere) learn Pendulum. n-step 1 and lr 3e-4 as in the CI Pendulum check: with the paper's
     n-step 5 and lr 1e-4 (the preset keeps them) MOMPO needs more than 8k steps here (-1396
     measured), with or without the levers; with these two it reached -189 in 8k steps."""
-    from stable_baselines3.common.evaluation import evaluate_policy
-
     model = MOMPO.preset(
         "small-budget", "MlpPolicy", "Pendulum-v1", v_min=-1700.0, v_max=0.0, seed=0, n_steps=1, learning_rate=3e-4,
         policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64])),
@@ -342,5 +340,5 @@ def test_small_budget_preset_learns_pendulum():
     assert model.policy.atom_spacing == "symlog" and model.policy.obs_normalizer is not None
     assert model.bf16_critic == native_bf16(model.device)  # the preset as this machine gives it ("auto")
     model.learn(8000)
-    mean_return, _ = evaluate_policy(model, gym.make("Pendulum-v1"), n_eval_episodes=5, deterministic=True)
+    mean_return = seeded_return(model)
     assert mean_return > -400, mean_return
