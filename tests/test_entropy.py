@@ -171,7 +171,8 @@ def test_soft_target_needs_the_bonus():
 def test_tanh_policy_with_the_learned_bonus_learns_pendulum():
     """CI-sized learning check of the humanoid run-15 recipe's policy side (tanh, pathwise step beta 1,
     learned entropy bonus) on Pendulum-v1: >= -300 after 6k steps, with 8 sampled actions per state for CI time
-    (-171.0 / -147.1 at seeds 0 / 1, 1 thread, 2026-12-22; -221 at seed 0 with the default 20)."""
+    (-171.0 / -147.1 at seeds 0 / 1, 1 thread, 2026-12-22, unseeded evaluation; -221 at seed 0 with the default 20;
+    seed 0 on the seeded evaluation: -112.1, 2026-12-24)."""
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
         v_min=-1500.0, v_max=0.0, learning_rate=3e-4, reparam_weight=1.0, action_penalty_epsilon=None,

@@ -228,7 +228,8 @@ def test_custom_value_objective_is_logged_by_name():
 def test_learns_pendulum():
     """CI-sized learning check: Pendulum-v1 mean return >= -300 after 6k steps. Eight sampled actions per state
     instead of the paper's 20 (the update's time goes to the target critic over them): half the time, and
-    -167.1 / -146.4 / -122.7 at seeds 0 / 1 / 2 (1 thread, 2026-12-22)."""
+    -167.1 / -146.4 / -122.7 at seeds 0 / 1 / 2 (1 thread, 2026-12-22, unseeded evaluation); seed 0 on the seeded
+    evaluation (10 episodes): -112.1 (2026-12-24)."""
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
         v_min=-1500.0, v_max=0.0, learning_rate=3e-4, n_action_samples=8,
