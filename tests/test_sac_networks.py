@@ -297,8 +297,9 @@ def test_small_budget_sac_preset_builds_its_options():
 def test_small_budget_sac_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-sac`` preset (humanoid run 26's recipe) on Pendulum-v1, with
     smaller networks, one update per step, fp32 and no compilation (on networks this small the speed options cost
-    more than they save): >= -300 after 6k steps (-111.8 on the seeded evaluation, 2026-12-24). It stands for run 23's recipe as well (the scalar critics,
-    ``task_fit=False`` and the learned entropy it shares), whose own Pendulum check it replaced (CI time)."""
+    more than they save): >= -300 after 6k steps (-111.8 on the seeded evaluation, 2026-12-24). It stands for run
+    23's recipe as well (the scalar critics, ``task_fit=False`` and the learned entropy it shares), whose own
+    Pendulum check it replaced (CI time)."""
     model = MOMPO.preset(
         "small-budget-sac", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
         compile_update=False, bf16_target=False, bf16_critic=False,
@@ -316,9 +317,9 @@ def test_small_budget_simba_narrow_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-simba-narrow`` preset (the stand teacher's since run 46): its
     critic as it is (width 128, expansion 4, a 128 head, the action at its input), its one update per agent step,
     with a smaller actor and no compilation: >= -300 after 6k steps (-120.7 when the check was written, -161.1 on
-    2026-12-22, unseeded evaluation; -110.5 on the seeded one, 2026-12-24). It stands for ``small-budget-simba`` as well (the same levers: observation normalisation, SimBa's
-    critic with the action at its input, fp32; only the widths and the update ratio differ), whose own Pendulum
-    check it replaced (CI time)."""
+    2026-12-22, unseeded evaluation; -110.5 on the seeded one, 2026-12-24). It stands for ``small-budget-simba`` as
+    well (the same levers: observation normalisation, SimBa's critic with the action at its input, fp32; only the
+    widths and the update ratio differ), whose own Pendulum check it replaced (CI time)."""
     model = MOMPO.preset(
         "small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, compile_update=False,
         policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128])),
