@@ -1,12 +1,8 @@
-"""Shared test helpers: a small, fast MOMPO configuration, parameter snapshots and a seeded evaluation."""
+"""Shared test helpers: a small, fast MOMPO configuration, parameter snapshots."""
 
 from __future__ import annotations
 
-import gymnasium as gym
 import torch as th
-from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
 
 from mompo_sb3 import MOMPO
 
@@ -40,14 +36,3 @@ def squashed_log_prob(mean, std, actions):
     return th.distributions.TransformedDistribution(
         th.distributions.Normal(mean, std), [th.distributions.TanhTransform()]
     ).log_prob(actions).sum(-1)  # fmt: skip
-
-
-def seeded_return(model, env_id="Pendulum-v1", n_eval_episodes=10, seed=12345):
-    """Mean deterministic return of ``model`` over ``n_eval_episodes`` episodes whose initial states come from
-    ``seed``: an unseeded evaluation env draws them from OS entropy, so a learning test's return (Pendulum's
-    ranges from ~-1 to ~-1500 with the start angle) would differ from run to run of one trained model."""
-    env = DummyVecEnv([lambda: Monitor(gym.make(env_id))])
-    env.seed(seed)
-    mean_return, _ = evaluate_policy(model, env, n_eval_episodes=n_eval_episodes, deterministic=True)
-    env.close()
-    return float(mean_return)

@@ -6,10 +6,11 @@ import math
 
 import pytest
 import torch as th
-from helpers import seeded_return, small_model
+from helpers import small_model
 
 from mompo_sb3 import MOMPO
 from mompo_sb3.update import pathwise_step
+from mompo_teachers.train import evaluate
 
 SQUASH = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
 
@@ -172,13 +173,13 @@ def test_tanh_policy_with_the_learned_bonus_learns_pendulum():
     """CI-sized learning check of the humanoid run-15 recipe's policy side (tanh, pathwise step beta 1,
     learned entropy bonus) on Pendulum-v1: >= -300 after 6k steps, with 8 sampled actions per state for CI time
     (-171.0 / -147.1 at seeds 0 / 1, 1 thread, 2026-12-22, unseeded evaluation; -221 at seed 0 with the default 20;
-    seed 0 on the seeded evaluation: -112.1, 2026-12-24)."""
+    seed 0 on the seeded evaluation, ``mompo_teachers.train.evaluate`` at seed 0: -124.5, 2026-12-24)."""
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
         v_min=-1500.0, v_max=0.0, learning_rate=3e-4, reparam_weight=1.0, action_penalty_epsilon=None,
         entropy_coef="auto", n_action_samples=8, policy_kwargs=dict(squash_actions=True, net_arch=dict(pi=[64, 64], qf=[128, 128])),
     )  # fmt: skip
     model.learn(6000)
-    mean_return = seeded_return(model)
+    mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
     assert mean_return >= -300, mean_return
     assert model.logger.name_to_value["train/entropy_coef"] < 1.0  # alpha came down from its initial 1

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
-from helpers import SMALL, params_of, same_params, seeded_return, small_model
+from helpers import SMALL, params_of, same_params, small_model
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from mompo_sb3 import MOMPO, NonFiniteError, ValueObjective
+from mompo_teachers.train import evaluate
 
 
 # ------------------------------------------------------------------ usage
@@ -229,14 +230,14 @@ def test_learns_pendulum():
     """CI-sized learning check: Pendulum-v1 mean return >= -300 after 6k steps. Eight sampled actions per state
     instead of the paper's 20 (the update's time goes to the target critic over them): half the time, and
     -167.1 / -146.4 / -122.7 at seeds 0 / 1 / 2 (1 thread, 2026-12-22, unseeded evaluation); seed 0 on the seeded
-    evaluation (10 episodes): -112.1 (2026-12-24)."""
+    evaluation (``mompo_teachers.train.evaluate``, seed 0, 10 episodes): -111.5 (2026-12-24)."""
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
         v_min=-1500.0, v_max=0.0, learning_rate=3e-4, n_action_samples=8,
         policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
     )  # fmt: skip
     model.learn(6000)
-    mean_return = seeded_return(model)
+    mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
     print(f"Pendulum-v1 after 6000 steps: {mean_return:.1f}")
     assert mean_return >= -300, mean_return
 

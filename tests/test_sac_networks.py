@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch as th
-from helpers import seeded_return, small_model, squashed_log_prob
+from helpers import small_model, squashed_log_prob
 from torch import nn
 
 from mompo_sb3 import MOMPO, Teacher
@@ -18,6 +18,7 @@ from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic, ReLU
 from mompo_sb3.presets import PRESETS, build_preset_kwargs
 from mompo_sb3.runtime import native_bf16
 from mompo_sb3.teachers import TeacherLoadError
+from mompo_teachers.train import evaluate
 
 NETS = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
 
@@ -297,7 +298,7 @@ def test_small_budget_sac_preset_builds_its_options():
 def test_small_budget_sac_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-sac`` preset (humanoid run 26's recipe) on Pendulum-v1, with
     smaller networks, one update per step, fp32 and no compilation (on networks this small the speed options cost
-    more than they save): >= -300 after 6k steps (-111.8 on the seeded evaluation, 2026-12-24). It stands for run
+    more than they save): >= -300 after 6k steps (-124.4 on the seeded evaluation, 2026-12-24). It stands for run
     23's recipe as well (the scalar critics, ``task_fit=False`` and the learned entropy it shares), whose own
     Pendulum check it replaced (CI time)."""
     model = MOMPO.preset(
@@ -307,7 +308,7 @@ def test_small_budget_sac_preset_learns_pendulum():
     )  # fmt: skip
     assert (model.bootstrap_policy, model.policy.torso, model.policy.actor_heads) == ("online", "relu", "sac")
     model.learn(6000)
-    mean_return = seeded_return(model)
+    mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
     assert mean_return >= -300, mean_return
 
 
@@ -317,7 +318,7 @@ def test_small_budget_simba_narrow_preset_learns_pendulum():
     """CI-sized learning check of the ``small-budget-simba-narrow`` preset (the stand teacher's since run 46): its
     critic as it is (width 128, expansion 4, a 128 head, the action at its input), its one update per agent step,
     with a smaller actor and no compilation: >= -300 after 6k steps (-120.7 when the check was written, -161.1 on
-    2026-12-22, unseeded evaluation; -110.5 on the seeded one, 2026-12-24). It stands for ``small-budget-simba`` as
+    2026-12-22, unseeded evaluation; -124.3 on the seeded one, 2026-12-24). It stands for ``small-budget-simba`` as
     well (the same levers: observation normalisation, SimBa's critic with the action at its input, fp32; only the
     widths and the update ratio differ), whose own Pendulum check it replaced (CI time)."""
     model = MOMPO.preset(
@@ -328,5 +329,5 @@ def test_small_budget_simba_narrow_preset_learns_pendulum():
     assert model.policy.obs_normalizer is not None and model.policy.critic.members[0].action_input == "encoder"
     assert not (model.bf16_target or model.bf16_critic)
     model.learn(6000)
-    mean_return = seeded_return(model)
+    mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
     assert mean_return >= -300, mean_return

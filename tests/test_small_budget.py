@@ -6,13 +6,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from helpers import params_of, same_params, seeded_return, small_model
+from helpers import params_of, same_params, small_model
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.policies import EncodedCritic, ObservationNormalizer
 from mompo_sb3.presets import PRESETS, get_preset
 from mompo_sb3.runtime import native_bf16
+from mompo_teachers.train import evaluate
 
 ENCODED = dict(
     normalize_observations=True,
@@ -330,8 +331,8 @@ def test_small_budget_preset_learns_pendulum():
     """The preset's levers together (normaliser, encoded critic, symlog support, bf16 target and
     critic where the CPU has native bf16, fp32 elsewhere) learn Pendulum. n-step 1 and lr 3e-4 as in the CI Pendulum check: with the paper's
     n-step 5 and lr 1e-4 (the preset keeps them) MOMPO needs more than 8k steps here (-1396
-    measured), with or without the levers; with these two it reached -189 in 8k steps. Evaluated on seeded start states (10 episodes, -153.8 on
-    2026-12-24): the same model's unseeded 5-episode evaluations read -151.8 to -278.9, and once -405.5 in CI."""
+    measured), with or without the levers; with these two it reached -189 in 8k steps. Evaluated on seeded start states (``mompo_teachers.train.evaluate``,
+    seed 0, 10 episodes: -142.4 on 2026-12-24): the same model's unseeded 5-episode evaluations read -151.8 to -278.9, and once -405.5 in CI."""
     model = MOMPO.preset(
         "small-budget", "MlpPolicy", "Pendulum-v1", v_min=-1700.0, v_max=0.0, seed=0, n_steps=1, learning_rate=3e-4,
         policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64])),
@@ -341,5 +342,5 @@ def test_small_budget_preset_learns_pendulum():
     assert model.policy.atom_spacing == "symlog" and model.policy.obs_normalizer is not None
     assert model.bf16_critic == native_bf16(model.device)  # the preset as this machine gives it ("auto")
     model.learn(8000)
-    mean_return = seeded_return(model)
+    mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
     assert mean_return > -400, mean_return
