@@ -216,6 +216,7 @@ SAC_PRESET_LEVERS = {
     # the narrow preset with its critics' passes in bfloat16 (where the CPU has it natively: AVX512-BF16 or AMX)
     "small-budget-simba-narrow-bf16": {**_NARROW, **_BF16_CRITICS},
     "small-budget-simba-narrow-b128-bf16": {**_NARROW, **_BF16_CRITICS, "batch_size": 128},
+    "small-budget-simba-narrow-e2-bf16": {**PRESETS["small-budget-simba-narrow-e2"].kwargs, **_BF16_CRITICS},
 }
 
 

@@ -84,7 +84,7 @@ def test_update_speed_one_critic_variant_is_the_simba_preset_with_one_critic():
 
 def test_update_speed_narrow_variants_differ_from_the_preset_in_their_named_options_alone():
     """``-b128`` (humanoid run 51's update) is the narrow preset with ``batch_size=128``; ``-bf16`` and ``-b128-bf16``
-    add the two bf16 critic options and change nothing else."""
+    add the two bf16 critic options and change nothing else, as ``-e2-bf16`` does on the e2 preset."""
     import update_speed
 
     from mompo_sb3.presets import PRESETS
@@ -98,6 +98,24 @@ def test_update_speed_narrow_variants_differ_from_the_preset_in_their_named_opti
     }
     for name, changes in expected.items():
         assert update_speed.SAC_PRESET_LEVERS[name] == {**preset, **changes}, name
+    e2 = dict(PRESETS["small-budget-simba-narrow-e2"].kwargs)
+    assert update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow-e2-bf16"] == {
+        **e2,
+        "bf16_critic": True,
+        "bf16_target": True,
+    }
+
+
+def test_preset_loop_times_the_steps_after_the_warmup_alone():
+    """``preset_loop.seconds_per_1000`` trains the preset with the overrides (``learning_starts`` among them) and
+    times only the agent steps past the warm-up; a warm-up inside ``learning_starts`` is refused, naming both."""
+    import preset_loop
+
+    cheap = {"learning_starts": 40, "batch_size": 16, "compile_update": False, "buffer_size": 1000}
+    seconds = preset_loop.seconds_per_1000("small-budget-simba-narrow-e2", cheap, warmup=50, steps=20, seed=0)
+    assert 0 < seconds < 1e4
+    with pytest.raises(ValueError, match=r"--warmup 30 must exceed the preset's learning_starts \(40\)"):
+        preset_loop.seconds_per_1000("small-budget-simba-narrow-e2", cheap, warmup=30, steps=20, seed=0)
 
 
 def test_update_flops_counts_the_products_of_forward_and_backward():
