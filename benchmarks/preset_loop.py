@@ -19,25 +19,12 @@ import time
 
 import gymnasium as gym
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback
+from training_loop import Timer  # the wall clock from the end of the warm-up (this folder's script)
 
 import mompo_envs  # noqa: F401  (registers the ids)
 from mompo_sb3 import MOMPO, cli
 from mompo_sb3.presets import get_preset
 from mompo_teachers.train import parse_overrides
-
-
-class Clock(BaseCallback):
-    """The wall clock at the first step at or past ``start`` agent steps."""
-
-    def __init__(self, start: int) -> None:
-        super().__init__()
-        self.start, self.started_at, self.started_steps = start, None, 0
-
-    def _on_step(self) -> bool:
-        if self.started_at is None and self.num_timesteps >= self.start:
-            self.started_at, self.started_steps = time.perf_counter(), self.num_timesteps
-        return True
 
 
 def seconds_per_1000(preset: str, overrides: dict, warmup: int, steps: int, seed: int) -> float:
@@ -46,11 +33,11 @@ def seconds_per_1000(preset: str, overrides: dict, warmup: int, steps: int, seed
     model = MOMPO.preset(preset, "MlpPolicy", env, seed=seed, **overrides)
     if warmup <= model.learning_starts:
         raise ValueError(f"--warmup {warmup} must exceed the preset's learning_starts ({model.learning_starts})")
-    clock = Clock(warmup)
-    model.learn(warmup + steps, callback=clock)
-    elapsed = time.perf_counter() - clock.started_at  # type: ignore[operator]
+    timer = Timer(warmup)
+    model.learn(warmup + steps, callback=timer)
+    elapsed = time.perf_counter() - timer.start  # type: ignore[operator]
     env.close()
-    return 1000.0 * elapsed / (model.num_timesteps - clock.started_steps)
+    return 1000.0 * elapsed / (model.num_timesteps - timer.start_steps)
 
 
 @dataclasses.dataclass
