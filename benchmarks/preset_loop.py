@@ -32,6 +32,7 @@ def seconds_per_1000(preset: str, overrides: dict, warmup: int, steps: int, seed
     env = gym.make("mompo/humanoid-stand-v0", **get_preset(preset).env_kwargs)
     model = MOMPO.preset(preset, "MlpPolicy", env, seed=seed, **overrides)
     if warmup <= model.learning_starts:
+        env.close()
         raise ValueError(f"--warmup {warmup} must exceed the preset's learning_starts ({model.learning_starts})")
     timer = Timer(warmup)
     model.learn(warmup + steps, callback=timer)
