@@ -17,27 +17,25 @@ import dataclasses
 import statistics
 import time
 
-import gymnasium as gym
 import torch as th
 from training_loop import Timer  # the wall clock from the end of the warm-up (this folder's script)
 
 import mompo_envs  # noqa: F401  (registers the ids)
 from mompo_sb3 import MOMPO, cli
-from mompo_sb3.presets import get_preset
 from mompo_teachers.train import parse_overrides
 
 
 def seconds_per_1000(preset: str, overrides: dict, warmup: int, steps: int, seed: int) -> float:
     """Seconds per 1000 agent steps of ``model.learn`` after ``warmup`` agent steps."""
-    env = gym.make("mompo/humanoid-stand-v0", **get_preset(preset).env_kwargs)
-    model = MOMPO.preset(preset, "MlpPolicy", env, seed=seed, **overrides)
+    model = MOMPO.preset(preset, "MlpPolicy", "mompo/humanoid-stand-v0", seed=seed, **overrides)  # its env options
+    env = model.get_env()
     if warmup <= model.learning_starts:
-        env.close()
+        env.close()  # type: ignore[union-attr]
         raise ValueError(f"--warmup {warmup} must exceed the preset's learning_starts ({model.learning_starts})")
     timer = Timer(warmup)
     model.learn(warmup + steps, callback=timer)
     elapsed = time.perf_counter() - timer.start  # type: ignore[operator]
-    env.close()
+    env.close()  # type: ignore[union-attr]
     return 1000.0 * elapsed / (model.num_timesteps - timer.start_steps)
 
 
