@@ -32,6 +32,7 @@ from mompo_sb3.policies import (
     MOMPOPolicy,
     MultiInputMOMPOPolicy,
     check_critic_and_duals,
+    low_precision_critic,
 )
 from mompo_sb3.teachers import TeacherObjective, build_teacher_objectives
 
@@ -646,12 +647,7 @@ class MOMPO(OffPolicyAlgorithm):
         if self._low_precision_target is None:
             # Compiled on its own unless compile_update compiles it into the whole target pass.
             compile = self.compile_target and not self.compile_update
-            target = self.critic_target
-            # The fused bf16 form is the paper's LayerNorm torso's; other critics run under autocast.
-            if isinstance(target, (EncodedCritic, CriticEnsemble)) or self.policy.torso != "layernorm":
-                self._low_precision_target = AutocastCritic(target, th.bfloat16, compile=compile)
-            else:
-                self._low_precision_target = LowPrecisionCritic(target, th.bfloat16, compile=compile)
+            self._low_precision_target = low_precision_critic(self.critic_target, self.policy.torso, compile=compile)
         return self._low_precision_target
 
     def _update_config(self) -> update.UpdateConfig:

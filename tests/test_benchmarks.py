@@ -227,3 +227,18 @@ def test_update_speed_torch_relu_baseline_swaps_every_relu_and_keeps_the_outputs
     with th.no_grad():
         after = (model.policy.actor(obs)[0], model.policy.critic(obs, actions))
     th.testing.assert_close(after, before, rtol=0, atol=0)
+
+
+def test_bf16_error_compares_the_critics_own_evaluations():
+    """``bf16_error.bf16_error`` on a trained model and its buffer: the bf16 target's Q differs from fp32's by a little
+    (not 0: it is rounded; well under the Q scale), the pathwise gradient mostly agrees, and a buffer smaller than the
+    batch is refused with its size."""
+    import bf16_error
+
+    model = small_model(seed=0, learning_starts=50)
+    model.learn(200)
+    out = bf16_error.bf16_error(model, batch_size=64, samples=4, seed=0)
+    assert 0 < out["error_mean"] <= out["error_max"] < 0.05 * abs(out["q_mean"]) + 0.05, out
+    assert out["action_spread"] > 0 and out["gradient_cosine_median"] > 0.9, out
+    with pytest.raises(ValueError, match=r"holds 200 transitions; batch_size=256"):
+        bf16_error.bf16_error(model, batch_size=256)
