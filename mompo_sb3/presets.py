@@ -34,7 +34,9 @@ observation normalisation inside the model, and SimBa's critic for each of the t
 (the observation and the action through one residual LayerNorm block of width 256, expansion 2,
 ``critic_encoder={"width": 256, "blocks": 1, "expansion": 2, "action_input": "encoder"}``, then a
 256 head), with a 256x256 actor, in fp32 (``bf16_target=False, bf16_critic=False``: the runs were
-measured so; the update costs 2.3-2.6x ``small-budget-sac``'s, ``docs/benchmarks.md``). On humanoid-stand
+measured so; the update costs 2.3-2.6x ``small-budget-sac``'s, ``docs/benchmarks.md``; with bf16 critics the
+narrow and e2 presets below stayed at the reward floor to 400k control steps on seed 0 where fp32 left it at 200k,
+humanoid runs 67-69). On humanoid-stand
 it reached 520.4 (seed 0) and 780.3 (seed 1) at 1M control steps (``docs/humanoid.md``).
 
 ``small-budget-simba-narrow`` is ``small-budget-simba`` with a narrower critic and twice the replay ratio (humanoid
