@@ -217,6 +217,8 @@ def test_render_shape_and_fps(env_id):
         ({"bogus": 1}, r"unexpected keyword argument\(s\) \['bogus'\]; allowed"),
     ],
 )
+# gym.make warns about an unknown render_mode before our env refuses it: the refusal is what is tested
+@pytest.mark.filterwarnings("ignore:.*render_mode='video'.*:UserWarning")
 def test_bad_arguments_are_named(kwargs, message):
     with pytest.raises((ValueError, TypeError), match=message):
         gym.make("mompo/humanoid-walk-upright-terminating-v0", **kwargs)
