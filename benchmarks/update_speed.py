@@ -193,6 +193,8 @@ SAC_PRESET_LEVERS = {
     "small-budget-simba-narrow": dict(_NARROW),
     # its expansion-2 form (run 59's: small-budget-simba-w128-e2-h128 below at one update per agent step)
     "small-budget-simba-narrow-e2": dict(PRESETS["small-budget-simba-narrow-e2"].kwargs),
+    # that preset with reward_scale="auto" (runs 64 and 70's): the rewards of each batch scaled from the buffer
+    "small-budget-simba-narrow-e2-rscale": dict(PRESETS["small-budget-simba-narrow-e2-rscale"].kwargs),
     # narrower SimBa critics (the preset's block at width 128, expansion 2 or 4, and a 128 or 256 head): the
     # preset's design at about the matrix-product work of SAC's 256x256 critics
     **{

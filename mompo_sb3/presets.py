@@ -56,6 +56,15 @@ more slowly per control step (375.9 at 600k against 771.7) and faster per hour: 
 1.55 h, 757.7 at 1M in 2.21 h on 2 cores. Its other seeds vary widely (seed 1 over 600 within 2 hours, seed 2 still
 at the floor at 800k): every seed of both narrow presets is in ``docs/humanoid.md``, "Every seed at a glance", a
 table generated from the committed eval CSVs.
+
+``small-budget-simba-narrow-e2-rscale`` is ``small-budget-simba-narrow-e2`` with ``reward_scale="auto"`` (humanoid runs
+64 and 70's command): the critics learn the return in units of the stored rewards' mean absolute value (read from
+the replay buffer every 1000 updates, at most 100x), so that their values stay ~1 / (1 - gamma) whether the humanoid
+earns ~0.01 per step on the floor or ~1 standing (MR.Q's reward scaling). The update is the e2 preset's (the scale is one multiplication per batch);
+the training loop measured ~1.06x at the median (``benchmarks/preset_loop.py``). On humanoid-stand, seed 0: 614.7 at
+700k control steps (run 64, an AVX2 VM, 2.21 h) and **645.3 at 900k in 1.93 h** on the AVX-512 Zen 5 VM where the e2
+preset alone ended at 548.0 (runs 66 and 70); on seed 2, 441.5 at 750k (run 63, where the e2 preset alone stayed at
+the floor to 800k). Two seeds, three runs: evidence for the lever, not a verdict on it (``docs/humanoid.md``).
 """
 
 from __future__ import annotations
@@ -199,6 +208,15 @@ _add_preset_on(
     "small-budget-simba-narrow with the residual block's expansion 2 (128 -> 256 -> 128): SAC's 256x256 critics' "
     "matrix-product work and about SAC's update time; humanoid run 59's configuration.",
     NARROW_E2_KWARGS,
+)
+#: humanoid runs 64 and 70's ``--set`` override on ``small-budget-simba-narrow-e2`` (scripts/run64.sh, run70.sh)
+REWARD_SCALE_KWARGS: dict[str, Any] = {"reward_scale": "auto"}
+_add_preset_on(
+    "small-budget-simba-narrow-e2",
+    "small-budget-simba-narrow-e2-rscale",
+    "small-budget-simba-narrow-e2 with reward_scale='auto' (the critics learn the return divided by the stored rewards' "
+    "mean absolute value, at most 100x): humanoid runs 64 and 70's configuration.",
+    REWARD_SCALE_KWARGS,
 )
 
 

@@ -260,6 +260,23 @@ def test_small_budget_simba_narrow_e2_preset_is_run_59s_command():
     assert model.train_freq.frequency == 1 and model.policy.obs_normalizer is not None
 
 
+@pytest.mark.parametrize("source", ["run64.sh", "run70.sh"])
+def test_small_budget_simba_narrow_e2_rscale_preset_is_runs_64_and_70s_command(source):
+    """``small-budget-simba-narrow-e2-rscale`` is ``small-budget-simba-narrow-e2`` with humanoid runs 64 and 70's
+    ``--set`` override (``reward_scale="auto"``), and the model it builds scales its rewards from the buffer."""
+    overrides = run_script_overrides(source)
+    assert overrides == {"reward_scale": "auto"}
+    recorded, _ = build_preset_kwargs("small-budget-simba-narrow-e2", "Pendulum-v1", None, overrides)
+    preset, _ = build_preset_kwargs("small-budget-simba-narrow-e2-rscale", "Pendulum-v1", None, {})
+    assert recorded == preset
+    assert PRESETS["small-budget-simba-narrow-e2-rscale"].env_kwargs == {"action_repeat": 2}
+    model = MOMPO.preset("small-budget-simba-narrow-e2-rscale", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
+    assert model.reward_scale == "auto" and model.policy.critic_type == "scalar"
+    e2 = MOMPO.preset("small-budget-simba-narrow-e2", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
+    assert e2.reward_scale is None
+    assert [p.shape for p in model.policy.parameters()] == [p.shape for p in e2.policy.parameters()]
+
+
 def test_small_budget_simba_narrow_preset_builds_two_width_128_critics():
     model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
     members = list(model.policy.critic.members)
