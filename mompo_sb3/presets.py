@@ -60,11 +60,12 @@ table generated from the committed eval CSVs.
 ``small-budget-simba-narrow-e2-rscale`` is ``small-budget-simba-narrow-e2`` with ``reward_scale="auto"`` (humanoid runs
 64 and 70's command): the critics learn the return in units of the stored rewards' mean absolute value (read from
 the replay buffer every 1000 updates, at most 100x), so that their values stay ~1 / (1 - gamma) whether the humanoid
-earns ~0.01 per step on the floor or ~1 standing (MR.Q's reward scaling). The update is the e2 preset's (the scale is one multiplication per batch);
-the training loop measured ~1.06x at the median (``benchmarks/preset_loop.py``). On humanoid-stand, seed 0: 614.7 at
-700k control steps (run 64, an AVX2 VM, 2.21 h) and **645.3 at 900k in 1.93 h** on the AVX-512 Zen 5 VM where the e2
-preset alone ended at 548.0 (runs 66 and 70); on seed 2, 441.5 at 750k (run 63, where the e2 preset alone stayed at
-the floor to 800k). Two seeds, three runs: evidence for the lever, not a verdict on it (``docs/humanoid.md``).
+earns ~0.01 per step on the floor or ~1 standing (MR.Q's reward scaling). The update is the e2 preset's (the scale
+is one multiplication per batch: 9.1-9.5 ms both, ``docs/benchmarks.md``); the training loop measured ~1.06x at the
+median (``benchmarks/preset_loop.py``). On humanoid-stand, seed 0: 614.7 at 700k control steps (run 64, an AVX2 VM,
+2.21 h) and **645.3 at 900k in 1.93 h** (run 70) on the AVX-512 Zen 5 VM where the e2 preset alone ended at 548.0
+(run 66); on seed 2, 441.5 at 750k (run 63, where the e2 preset alone stayed at the floor to 800k). Two seeds, three
+runs: evidence for the lever, not a verdict on it (``docs/humanoid.md``).
 """
 
 from __future__ import annotations
