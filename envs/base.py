@@ -306,6 +306,71 @@ class DmControlEnv(gym.Env, EzPickle):
         if physics is not None:
             physics.free()
 
+    # ------------------------------------------------------------------ state snapshots
+    def get_state(self) -> dict[str, Any]:
+        """A snapshot of everything the next steps and resets depend on: MuJoCo's full physics state
+        (positions, velocities, warm start, controls, time), the episode's step count and whether it
+        needs a reset, and the random states of resets (dm_control's task RNG and Gymnasium's
+        ``np_random``). :meth:`set_state` on an env made with the same arguments continues exactly
+        as this one would (``tests/test_envs.py`` checks it); pickling the env carries it too."""
+        if self._closed:
+            raise RuntimeError(f"{type(self).__name__} was closed; its state is gone")
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self._model, spec), dtype=np.float64)
+        mujoco.mj_getState(self._model, self._data, physics, spec)
+        return {
+            "physics": physics,
+            "control_steps": self._control_steps,
+            "needs_reset": self._needs_reset,
+            "control_step_limit": self._control_step_limit,
+            "task_random": None if self._random is None else self._random.get_state(),
+            "np_random": None if self._np_random is None else self._np_random.bit_generator.state,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`get_state` snapshot (of an env of the same class and model)."""
+        if self._closed:
+            raise RuntimeError(f"{type(self).__name__} was closed; make a new environment")
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.asarray(state["physics"], dtype=np.float64)
+        expected = mujoco.mj_stateSize(self._model, spec)
+        if physics.shape != (expected,):
+            raise ValueError(
+                f"{type(self).__name__}.set_state: the physics state has shape {physics.shape}, this model's has "
+                f"({expected},): a snapshot of another environment"
+            )
+        mujoco.mj_setState(self._model, self._data, physics, spec)
+        mujoco.mj_step1(self._model, self._data)  # positions and velocities derived, as after each step
+        self._control_steps = int(state["control_steps"])
+        self._needs_reset = bool(state["needs_reset"])
+        self._control_step_limit = state["control_step_limit"]
+        if state["task_random"] is None:
+            self._random = None
+        else:
+            self._random = np.random.RandomState()
+            self._random.set_state(state["task_random"])
+            self._task._random = self._random
+        if state["np_random"] is not None:
+            generator = np.random.Generator(getattr(np.random, state["np_random"]["bit_generator"])())
+            generator.bit_generator.state = state["np_random"]
+            self._np_random = generator
+
+    def __getstate__(self) -> dict[str, Any]:
+        """EzPickle's constructor arguments plus :meth:`get_state`: an unpickled env is a copy, mid-episode included."""
+        data = EzPickle.__getstate__(self)
+        data["_spec"] = self.spec  # set by gymnasium.make: the time limit of max_control_steps
+        if not self._closed:
+            data["_env_state"] = self.get_state()
+        return data
+
+    def __setstate__(self, data: dict[str, Any]) -> None:
+        data = dict(data)
+        state, spec = data.pop("_env_state", None), data.pop("_spec", None)
+        EzPickle.__setstate__(self, data)
+        self.spec = spec
+        if state is not None:
+            self.set_state(state)
+
     # ------------------------------------------------------------------ helpers
     def observation_index(self) -> dict[str, slice]:
         """Where each dm_control observation field lies in the flat observation vector."""

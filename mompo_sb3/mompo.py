@@ -291,7 +291,8 @@ class MOMPO(OffPolicyAlgorithm):
             replay_buffer_kwargs=replay_buffer_kwargs,
             optimize_memory_usage=optimize_memory_usage,
             n_steps=n_steps,
-            policy_kwargs=policy_kwargs,
+            # a copy: the keys MOMPO adds (n_objectives, the support, ...) must not reach the caller's dict
+            policy_kwargs=None if policy_kwargs is None else dict(policy_kwargs),
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             verbose=verbose,

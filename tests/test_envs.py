@@ -192,6 +192,71 @@ def test_pickle_and_subproc_vec_env():
         vec.close()
 
 
+def _rollout(env, actions):
+    """(observations, rewards, ends) of stepping ``actions``, resetting (unseeded) at each episode's end."""
+    out = []
+    for action in actions:
+        obs, reward, terminated, truncated, _ = env.step(action)
+        out.append((obs.copy(), reward, terminated, truncated))
+        if terminated or truncated:
+            out.append((env.reset()[0].copy(), 0.0, False, False))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        ("mompo/point_mass-line-x-v0", {}),
+        ("mompo/humanoid-walk-upright-terminating-v0", {"action_repeat": 2}),
+    ],
+)
+@pytest.mark.parametrize("how", ["set_state", "pickle"])
+def test_state_snapshot_continues_exactly(env_id, kwargs, how):
+    """A snapshot taken mid-episode, restored in a fresh env (or unpickled), gives the same steps, time
+    limit and episode ends, and the same unseeded resets after them, as the env it was taken from."""
+    rng = np.random.default_rng(0)
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=3)
+    low, high = env.action_space.low, env.action_space.high
+    _rollout(env, rng.uniform(low, high, size=(37, *low.shape)))
+    snapshot = env.unwrapped.get_state()
+    if how == "pickle":
+        clone = pickle.loads(pickle.dumps(env))
+    else:
+        clone = gym.make(env_id, **kwargs)
+        clone.reset(seed=99)  # another episode, another RNG: all of it is replaced
+        clone.unwrapped.set_state(snapshot)
+        _set_elapsed(clone, _get_elapsed(env))  # gymnasium's TimeLimit keeps its own count of the episode's steps
+    actions = rng.uniform(low, high, size=(1100, *low.shape))
+    ours, theirs = _rollout(env, actions), _rollout(clone, actions)
+    assert len(ours) == len(theirs) and any(end[2] or end[3] for end in ours)
+    for a, b in zip(ours, theirs, strict=True):
+        assert np.array_equal(a[0], b[0]) and a[1:] == b[1:]
+
+
+def _wrappers(env):
+    while isinstance(env, gym.Wrapper):
+        yield env
+        env = env.env
+
+
+def _get_elapsed(env):
+    return next(w._elapsed_steps for w in _wrappers(env) if isinstance(w, gym.wrappers.TimeLimit))
+
+
+def _set_elapsed(env, value):
+    next(w for w in _wrappers(env) if isinstance(w, gym.wrappers.TimeLimit))._elapsed_steps = value
+
+
+def test_set_state_of_another_model_is_refused():
+    state = gym.make("mompo/point_mass-origin-v0").unwrapped
+    state.reset(seed=0)
+    humanoid = gym.make("mompo/humanoid-stand-v0").unwrapped
+    humanoid.reset(seed=0)
+    with pytest.raises(ValueError, match="snapshot of another environment"):
+        humanoid.set_state(state.get_state())
+
+
 @pytest.mark.parametrize("env_id", ["mompo/point_mass-origin-v0", "mompo/humanoid-stand-v0"])
 def test_render_shape_and_fps(env_id):
     env = gym.make(env_id, render_mode="rgb_array", width=64, height=48)

@@ -344,3 +344,67 @@ def test_checkpoint_every_in_the_budget_and_on_the_command_line(tmp_path):
     data = dataclasses.asdict(expand(get_figure("point_mass-composition"), "small")[0])
     del data["budget"]["checkpoint_every"]
     assert Trial.from_dict(data).budget.checkpoint_every == 0
+
+
+_KILL_AFTER_CHECKPOINT = """
+import json, os, signal, sys
+from pathlib import Path
+from mompo_sb3.experiments import Trial
+from mompo_sb3.experiments import trial as trial_module
+
+real_write = trial_module.write_checkpoint
+
+def write_then_die(model, trial_dir, state):
+    folder = real_write(model, trial_dir, state)
+    if state["agent_steps"] >= int(sys.argv[3]):
+        os.kill(os.getpid(), signal.SIGKILL)  # no clean-up, no result.json: as a killed machine leaves it
+    return folder
+
+trial_module.write_checkpoint = write_then_die
+trial_module.run_trial(Trial.from_dict(json.loads(sys.argv[1])), Path(sys.argv[2]))
+"""
+
+
+def test_a_figure_trial_killed_after_a_checkpoint_ends_where_the_uninterrupted_one_ends(tmp_path):
+    """point_mass-composition's own setting (teachers, policy_kwargs, train_freq 1; fp32 and eager here), its
+    process SIGKILLed right after a checkpoint mid-training and run again: the same checkpoint is accepted (the
+    trial record is the trial's), and the resumed trial makes the same updates and the same evaluations, to the
+    last digit, as the same trial run without a break."""
+    import signal
+    import subprocess
+    import sys
+
+    from mompo_sb3.experiments.trial import run_trial
+
+    figure = get_figure("point_mass-composition")
+    (trial,) = [t for t in expand(figure, "small", seeds=1) if t.variant == "composed"]
+    agent = {**trial.setting.agent, **dict.fromkeys(FAST_OPTIONS, False), "learning_starts": 300, "batch_size": 64}
+    budget = Budget(steps=700, eval_every=100, eval_episodes=2, seeds=1, checkpoint_every=100)
+    trial = dataclasses.replace(trial, setting=dataclasses.replace(trial.setting, agent=agent), budget=budget)
+
+    whole = run_trial(trial, tmp_path / "whole")
+    broken = tmp_path / "broken"
+    proc = subprocess.run([sys.executable, "-c", _KILL_AFTER_CHECKPOINT, json.dumps(trial.to_dict(), default=str),
+                           str(broken), "500"], capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    assert json.loads((broken / "checkpoint.json").read_text())["agent_steps"] == 500
+    assert not (broken / "result.json").exists()
+    resumed = run_trial(trial, broken)
+
+    def rows(folder):
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader((folder / "eval.csv").open())]
+
+    assert [int(r["control_steps"]) for r in rows(broken)] == list(range(0, 701, 100))
+    assert rows(broken) == rows(tmp_path / "whole")
+    # SB3 trains after the steps past learning_starts; the evaluation at 700 comes before that step's update
+    assert int(resumed["final"]["updates"]) == int(whole["final"]["updates"]) == 700 - 300 - 1
+    assert float(rows(broken)[-1]["return_mean"]) != float(rows(broken)[3]["return_mean"])  # it did learn between
+
+
+def test_mompo_leaves_the_callers_policy_kwargs_unchanged():
+    from mompo_sb3 import MOMPO
+
+    policy_kwargs = {"net_arch": {"pi": [16], "qf": [16]}}
+    model = MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", policy_kwargs=policy_kwargs, n_atoms=11, learning_starts=10)
+    assert policy_kwargs == {"net_arch": {"pi": [16], "qf": [16]}}
+    assert model.policy_kwargs["n_atoms"] == 11  # the model's own copy has its keys

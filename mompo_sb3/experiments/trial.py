@@ -8,9 +8,11 @@ evaluation's positions, for figures that measure ``final_distance``) and, last, 
 ``done`` enter the aggregates, so a killed trial leaves no half-counted result.
 
 With ``Budget.checkpoint_every``, a trial also writes ``checkpoint-N/`` (the model with its
-optimisers and RNG states, the replay buffer, and the rows of both logs so far; N agent steps)
-and then ``checkpoint.json`` naming it (the older folder is removed only after that): run again,
-a killed or failed trial resumes from there, and the checkpoint is removed when the trial is done.
+optimisers and RNG states, the replay buffer, the training env's state and the rows of both logs
+so far; N agent steps, taken between two rollouts, after the update of the last one) and then
+``checkpoint.json`` naming it (the older folder is removed only after that): run again, a killed
+or failed trial resumes from there and continues as the uninterrupted trial would (the same
+updates, the same evaluations), and the checkpoint is removed when the trial is done.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import pickle
 import shutil
 import time
 import traceback
@@ -124,15 +127,16 @@ def build_agent(setting: Setting, seed: int, env, cache_dir: Path | None):
     return MOMPO("MlpPolicy", env, seed=seed, **kwargs)
 
 
-def load_agent(setting: Setting, path: Path, env):
-    """A saved agent of a setting (its class), on ``env``."""
+def load_agent(setting: Setting, path: Path, env, force_reset: bool = True):
+    """A saved agent of a setting (its class), on ``env``; ``force_reset=False`` keeps its last observation
+    (for an ``env`` restored to the state the agent was saved in)."""
     if setting.algo == "sac":
         from stable_baselines3 import SAC
 
-        return SAC.load(path, env=env)
+        return SAC.load(path, env=env, force_reset=force_reset)
     from mompo_sb3.mompo import MOMPO
 
-    return MOMPO.load(path, env=env)
+    return MOMPO.load(path, env=env, force_reset=force_reset)
 
 
 def _diag_gaussian_kl(mu_p, std_p, mu_q, std_q) -> np.ndarray:  # KL(p || q) per state, summed over dimensions
@@ -298,6 +302,7 @@ def write_checkpoint(model, trial_dir: Path, state: dict) -> Path:
     model.save(partial / "model.zip")
     if getattr(model, "replay_buffer", None) is not None:
         model.save_replay_buffer(partial / "replay_buffer.pkl")
+    (partial / "env_state.pkl").write_bytes(pickle.dumps(env_snapshot(model)))
     _write_json(partial / "state.json", state)
     shutil.rmtree(folder, ignore_errors=True)
     os.replace(partial, folder)
@@ -305,6 +310,31 @@ def write_checkpoint(model, trial_dir: Path, state: dict) -> Path:
                                                 "control_steps": state["control_steps"]})  # fmt: skip
     remove_checkpoints(trial_dir, keep=name)
     return folder
+
+
+def env_snapshot(model) -> dict:
+    """The training env's state as the model steps it: the wrapped envs of its ``DummyVecEnv`` (pickled
+    whole: the suite's envs carry their physics and RNG states, ``Monitor`` and ``TimeLimit`` their
+    counts) and the action space's RNG (the warm-up's uniform actions). With the model's own save
+    (its last observation, RNG states) and its replay buffer, a resumed trial steps as the uninterrupted one."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    if not isinstance(model.env, DummyVecEnv):
+        raise TypeError(f"a trial checkpoint needs the model's env to be a DummyVecEnv, got {type(model.env).__name__}")
+    return {"envs": list(model.env.envs), "action_space_rng": model.action_space.np_random.bit_generator.state}
+
+
+def restore_env(snapshot: dict):
+    """The env to load a checkpointed model on (the first of the snapshot's envs: trials train on one)."""
+    (env,) = snapshot["envs"]
+    return env
+
+
+def restore_rngs(model, snapshot: dict) -> None:
+    """After loading: the action space's RNG as saved, and no pending reset seed (SB3's load seeds the
+    vector env again; the uninterrupted run used its seed at its first reset)."""
+    model.action_space.np_random.bit_generator.state = snapshot["action_space_rng"]
+    model.env._reset_seeds()  # VecEnv.seed(None) would draw a fresh seed from numpy's global RNG
 
 
 def remove_checkpoints(trial_dir: Path, keep: str | None = None) -> None:
@@ -353,7 +383,16 @@ def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path 
     th.set_num_threads(threads)
     setting, budget = trial.setting, trial.budget
     checkpoint = read_checkpoint(trial_dir, trial)  # before anything is built: a bad one fails at once
-    env = Monitor(make_env(setting))
+    snapshot = None
+    if checkpoint is not None and (checkpoint[0] / "env_state.pkl").is_file():
+        try:
+            snapshot = pickle.loads((checkpoint[0] / "env_state.pkl").read_bytes())
+        except Exception as err:  # a truncated or foreign pickle
+            raise CheckpointError(
+                f"trial {trial.trial_id}: cannot read the env state {checkpoint[0] / 'env_state.pkl'} "
+                f"({type(err).__name__}: {err}); move {trial_dir / 'checkpoint.json'} away to start the trial over"
+            ) from err
+    env = Monitor(make_env(setting)) if snapshot is None else restore_env(snapshot)
     repeat = suite_action_repeat(env) or 1  # control steps per agent step (suite envs); 1 for other envs
     cache: dict[str, Any] = {"cache_dir": cache_dir}
     eval_path, log_path = trial_dir / "eval.csv", trial_dir / "progress.csv"
@@ -365,7 +404,10 @@ def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path 
         model = build_agent(setting, trial.seed, env, cache_dir)
     else:
         folder, state = checkpoint
-        model = load_agent(setting, folder / "model.zip", env)
+        # with the env's state (checkpoints before it lack one: the env then starts a new episode)
+        model = load_agent(setting, folder / "model.zip", env, force_reset=snapshot is None)
+        if snapshot is not None:
+            restore_rngs(model, snapshot)
         if (folder / "replay_buffer.pkl").is_file():
             try:
                 model.load_replay_buffer(folder / "replay_buffer.pkl")
@@ -406,13 +448,13 @@ def _train(trial: Trial, trial_dir: Path, report, threads: int, cache_dir: Path 
                 next_eval += budget.eval_every
             return True
 
-        def _on_rollout_end(self) -> None:  # the step's transition is in the buffer; its update not yet done
+        def _on_rollout_start(self) -> None:  # the last rollout's transitions and its update are done
             nonlocal next_checkpoint
-            control = self.num_timesteps * repeat
+            control = self.model.num_timesteps * repeat
             if budget.checkpoint_every and control >= next_checkpoint and control < budget.steps:
                 while next_checkpoint <= control:
                     next_checkpoint += budget.checkpoint_every
-                state = {"trial": trial.to_dict(), "agent_steps": self.num_timesteps, "control_steps": control,
+                state = {"trial": trial.to_dict(), "agent_steps": self.model.num_timesteps, "control_steps": control,
                          "wall_s": time.time() - started, "next_eval": next_eval, "next_checkpoint": next_checkpoint,
                          "rows": rows, "log_rows": log_rows, "traj": traj}  # fmt: skip
                 write_checkpoint(self.model, trial_dir, state)
