@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from dm_control.suite import point_mass as dmc_point_mass
 
@@ -100,28 +100,65 @@ class PointMassOriginEnv(PointMassEnv):
     target: ClassVar[str] = "origin"
 
 
-class PointMassLineXEnv(PointMassEnv):
+class _PointMassLineEnv(PointMassEnv):
+    """A line task: ``start_on_line`` in [0, 1] is the probability that an episode starts on the line
+    (the rewarded coordinate 0, the other as drawn, at rest). The default, 0, draws dm_control's
+    start states (``reset(seed=s)`` as dm_control's); with p > 0, each reset draws one more number
+    from the task's RNG. A teacher trained with starts on its line learns what to do there (hold
+    still: any force costs reward through ``small_control``) rather than extrapolating from the
+    states it passes through on the way to it."""
+
+    _axis: ClassVar[int] = 0
+
+    def __init__(self, start_on_line: float = 0.0, **kwargs: Any) -> None:
+        try:
+            value = float(start_on_line)
+        except (TypeError, ValueError):
+            raise TypeError(f"start_on_line must be a probability in [0, 1], got {start_on_line!r}") from None
+        if not 0.0 <= value <= 1.0:
+            raise ValueError(f"start_on_line must be a probability in [0, 1], got {start_on_line!r}")
+        self.start_on_line = value
+        super().__init__(**kwargs)
+
+    @classmethod
+    def allowed_kwargs(cls) -> set[str]:
+        return super().allowed_kwargs() | {"start_on_line"}
+
+    def _task_kwargs(self) -> dict[str, Any]:
+        return {"start_on_line": self.start_on_line}
+
+    def _initialize_episode(self) -> None:
+        super()._initialize_episode()
+        if self.start_on_line > 0.0 and self._random.uniform() < self.start_on_line:
+            self.physics.data.qpos[self._axis] = 0.0
+
+
+class PointMassLineXEnv(_PointMassLineEnv):
     __doc__ = (
         """point_mass with the line x = 0 as the target (a paper teacher task).
 
     ## Description
     As ``easy`` but the distance is ``|x|``: any point on the line x = 0 is on target.
+    ``start_on_line`` (default 0): the probability of an episode starting on the line, at rest.
 """
         + _MANUAL
     )
     target: ClassVar[str] = "line_x"
+    _axis: ClassVar[int] = 0
 
 
-class PointMassLineYEnv(PointMassEnv):
+class PointMassLineYEnv(_PointMassLineEnv):
     __doc__ = (
         """point_mass with the line y = 0 as the target (a paper teacher task).
 
     ## Description
     As ``easy`` but the distance is ``|y|``: any point on the line y = 0 is on target.
+    ``start_on_line`` (default 0): the probability of an episode starting on the line, at rest.
 """
         + _MANUAL
     )
     target: ClassVar[str] = "line_y"
+    _axis: ClassVar[int] = 1
 
 
 __all__ = ["PointMassEnv", "PointMassLineXEnv", "PointMassLineYEnv", "PointMassOriginEnv"]

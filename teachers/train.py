@@ -301,17 +301,17 @@ def default_hyperparameters(task: str) -> dict:
     return dict(v_min=0.0, v_max=100.0)
 
 
-def parse_overrides(items: list[str]) -> dict:
+def parse_overrides(items: list[str], what: str = "--set", keyword: str = "a MOMPO keyword") -> dict:
     """``["learning_rate=3e-4", "n_steps=3"]`` -> ``{"learning_rate": 0.0003, "n_steps": 3}`` (values as JSON)."""
     overrides = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.isidentifier():
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE with KEY a MOMPO keyword")
+            raise ValueError(f"{what} {item!r}: expected KEY=VALUE with KEY {keyword}")
         try:
             overrides[key] = json.loads(value)
         except json.JSONDecodeError:
-            raise ValueError(f"--set {item!r}: VALUE must be JSON (a number, true/false, a quoted string, a list)") from None
+            raise ValueError(f"{what} {item!r}: VALUE must be JSON (a number, true/false, a quoted string, a list)") from None
     return overrides
 
 
@@ -375,6 +375,14 @@ def main(argv: list[str] | None = None) -> dict:
         help="hold each action for K control steps (the suite's action_repeat); default: the preset's, else 1. "
         "--steps, --eval-freq and --checkpoint-freq then count control steps",
     )
+    parser.add_argument(
+        "--train-env",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an env keyword for the training env only, VALUE as JSON (e.g. --train-env start_on_line=0.5 for the "
+        "line tasks); evaluations run on the task as registered (with the preset's options)",
+    )
     parser.add_argument("--name", default=None, help="the teacher's file name in OUT, without .zip (default TASK)")
     parser.add_argument(
         "--set",
@@ -387,6 +395,10 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     try:
         set_overrides = parse_overrides(args.set)
+    except ValueError as err:
+        parser.error(str(err))
+    try:
+        train_env_kwargs = parse_overrides(args.train_env, what="--train-env", keyword="an env keyword")
     except ValueError as err:
         parser.error(str(err))
     if set_overrides and args.preset is None and args.algo != "sac":
@@ -429,7 +441,10 @@ def main(argv: list[str] | None = None) -> dict:
     if not args.export_only:
         with open(command_file, "a") as f:
             f.write(command + "\n")
-    env = Monitor(gym.make(env_id, **env_kwargs))
+    try:
+        env = Monitor(gym.make(env_id, **env_kwargs, **train_env_kwargs))
+    except (TypeError, ValueError) as err:  # the env's own message names the keyword and what it allows
+        parser.error(f"--train-env: {err}")
     checkpoints = sorted((run_dir / "checkpoints").glob("teacher_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     if (args.resume or args.export_only) and checkpoints:
         flag = "--export-only" if args.export_only else "--resume"
@@ -542,6 +557,7 @@ def main(argv: list[str] | None = None) -> dict:
         "updates": int(model._n_updates),
         "preset": args.preset,
         "env_kwargs": env_kwargs,
+        "train_env_kwargs": train_env_kwargs,
         "chosen": chosen,
         # the chosen model's own steps ("best" may come from an earlier evaluation than the run's end)
         "chosen_steps": int(candidates[chosen].num_timesteps) * repeat,
