@@ -58,8 +58,14 @@ def register() -> None:
 
 def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
+    usage = (f"usage: python -m mompo_sb3.zoo {{{','.join(COMMANDS)}}} [the Zoo's options]\n"
+             "  rl-baselines3-zoo's commands with MOMPO registered as --algo mompo (train: its hyperparameters from "
+             f"{HYPERPARAMS.name} unless -conf is given); COMMAND --help lists the Zoo's options")  # fmt: skip
+    if argv[:1] in (["-h"], ["--help"]):
+        print(usage)
+        return
     if not argv or argv[0] not in COMMANDS:
-        raise SystemExit(f"usage: python -m mompo_sb3.zoo {{{','.join(COMMANDS)}}} [the Zoo's options]; got {argv[:1]}")
+        raise SystemExit(f"{usage}\ngot {argv[:1]}")
     command, rest = argv[0], argv[1:]
     register()
     if command == "train" and not {"-conf", "--conf-file"} & set(rest):
