@@ -1,19 +1,27 @@
-"""Compose two shipped teachers (go to the line x = 0, go to the line y = 0) into a policy for
-the origin, as in the paper's point-mass figure: MO-MPO with one KL objective per teacher and
-a very small bound for the (0, 0) task reward.
+"""Compose two teachers (go to the line x = 0, go to the line y = 0) into a policy for the origin,
+as in the paper's point-mass figure: MO-MPO with one KL objective per teacher and a very small
+bound for the (0, 0) task reward.
 
-    python examples/compose_point_mass.py                     # ~5 minutes on 2 cores
-    python examples/compose_point_mass.py --steps 30000 --seeds 5
+    python examples/compose_point_mass.py                     # make demo
+    python examples/compose_point_mass.py --steps 12000 --seeds 5
+    python examples/compose_point_mass.py --teacher-x my_line_x.zip --teacher-y my_line_y.zip
 
-Writes ``--out``/trajectories.png (each teacher's trajectories beside the composed policy's,
-one panel per seed), ``--out``/results.csv and prints the composed policy's final distance to
-the origin.
+The teachers are the shipped ones (``mompo_teachers``: ``point_mass-line-x``, ``point_mass-line-y``)
+unless ``--teacher-x`` / ``--teacher-y`` name SB3 zips; a file for another task or another space
+is refused, naming the file and the mismatch. Writes ``--out``/trajectories.png (each teacher's
+trajectories beside the composed policy's, one panel per seed), ``--out``/composed.mp4 (one
+composed episode), ``--out``/results.csv, and ends with the composed policy's median final
+distance to the origin, the share of episodes within the target's 0.015 m, and whether that is the
+paper's picture: every episode going to x = y = 0 (here: median <= 0.03 m over all episodes and
+every seed's median < 0.05 m).
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import json
+import sys
 import time
 from pathlib import Path
 
@@ -23,16 +31,26 @@ import torch as th
 
 import mompo_envs  # noqa: F401  (registers the tasks)
 import mompo_teachers
-from mompo_sb3 import MOMPO, cli
+from mompo_sb3 import MOMPO, Teacher, TeacherLoadError, cli
+from mompo_sb3.runtime import FAST_OPTIONS
+
+ENV_ID = "mompo/point_mass-origin-v0"
+LINE_ENV_IDS = {"line_x": "mompo/point_mass-line-x-v0", "line_y": "mompo/point_mass-line-y-v0"}
+#: the paper's picture, as this demo checks it
+MEDIAN_TARGET, SEED_MEDIAN_TARGET = 0.03, 0.05
 
 
 @dataclasses.dataclass
 class Args:
-    steps: int = 12_000  # env steps of training per seed
+    steps: int = 6_000  # env steps of training per seed
     seeds: int = 3  # independent composed policies
     task_epsilon: float = 0.01  # KL bound of the (0, 0) task reward: 10x below the teachers', they lead
     teacher_epsilon: float = 0.1  # KL bound of each teacher
-    starts: int = 6  # start positions drawn for the trajectory plots
+    starts: int = 6  # start positions per seed, for the final distances and the trajectory plots
+    teacher_x: Path | None = dataclasses.field(default=None, metadata={"help": "x = 0 teacher zip (default: shipped)"})
+    teacher_y: Path | None = dataclasses.field(default=None, metadata={"help": "y = 0 teacher zip (default: shipped)"})
+    fast: bool = dataclasses.field(default=True, metadata={"help": "bf16 where native and the compiled update"})
+    video: bool = True
     out: Path = Path("outputs/compose_point_mass")
     threads: int = 2  # torch threads
 
@@ -41,64 +59,121 @@ def parse_args(argv: list[str] | None = None) -> Args:
     return cli.parse_args(Args, __doc__, argv)
 
 
-def rollout(policy, env: gym.Env, seed: int) -> tuple[np.ndarray, float]:
+class DemoInputError(ValueError):
+    """A teacher file the demo cannot compose (another task or another space)."""
+
+
+def load_line_teacher(name: str, path: Path | None) -> tuple[Path, Teacher]:
+    """The teacher for ``name`` ("line_x" or "line_y"): the shipped one, or ``path`` after its checks."""
+    if path is None:
+        path = mompo_teachers.path(f"point_mass-{name.replace('_', '-')}")
+    flag = f"--teacher-{name[-1]}"
+    try:
+        teacher = Teacher.load(path)
+    except (FileNotFoundError, TeacherLoadError) as err:
+        raise DemoInputError(f"{flag} {path}: {err}") from None
+    env = gym.make(ENV_ID)
+    try:
+        teacher.check_spaces(env.observation_space, env.action_space, name=f"{flag} {path}")
+    except ValueError as err:
+        raise DemoInputError(f"{err} ({ENV_ID}: observations {env.observation_space.shape}, "
+                             f"actions {env.action_space.shape})") from None  # fmt: skip
+    card = Path(path).with_suffix(".json")
+    if card.is_file():  # the training record beside the zip says which task it learned
+        trained_on = json.loads(card.read_text()).get("env_id")
+        if trained_on is not None and trained_on != LINE_ENV_IDS[name]:
+            raise DemoInputError(
+                f"{flag} {path}: its card {card.name} says it was trained on {trained_on}; {flag} takes a teacher of "
+                f"{LINE_ENV_IDS[name]}"
+            )
+    return Path(path), teacher
+
+
+def rollout(policy, env: gym.Env, seed: int, frames: list | None = None) -> tuple[np.ndarray, float]:
     """Deterministic trajectory (positions [T, 2]) and final distance to the origin."""
     obs, _ = env.reset(seed=seed)
     positions = [obs[:2].copy()]
     done = False
     while not done:
-        action = policy(obs)
-        obs, _, terminated, truncated, _ = env.step(action)
+        obs, _, terminated, truncated, _ = env.step(policy(obs))
         positions.append(obs[:2].copy())
+        if frames is not None and len(positions) % 2 == 0:  # every other control step: 25 frames/s
+            frames.append(env.render())
         done = terminated or truncated
     return np.asarray(positions), float(np.linalg.norm(obs[:2]))
-
-
-def teacher_policy(teacher):
-    return teacher.deterministic_action
 
 
 def model_policy(model):
     return lambda obs: model.predict(obs, deterministic=True)[0]
 
 
-def main() -> None:
-    args = parse_args()
+def verdict(distances: np.ndarray, seed_medians: list[float]) -> str:
+    median, within = float(np.median(distances)), float(np.mean(distances <= 0.015))
+    meets = median <= MEDIAN_TARGET and max(seed_medians) < SEED_MEDIAN_TARGET
+    per_seed = ", ".join(f"{m:.3f}" for m in seed_medians)
+    return (f"composed policy: median final distance to the origin {median:.3f} m over {distances.size} episodes "
+            f"(per seed {per_seed}); {within:.0%} within the 0.015 m target: "
+            + ("the paper's picture (every seed goes to x = y = 0)" if meets else
+               f"NOT the paper's picture (it needs a median <= {MEDIAN_TARGET} m and every seed's < {SEED_MEDIAN_TARGET} m)"))  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        teachers = {name: load_line_teacher(name, getattr(args, f"teacher_{name[-1]}")) for name in LINE_ENV_IDS}
+    except DemoInputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     th.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
-    env_id = "mompo/point_mass-origin-v0"
-    teacher_paths = {"line_x": mompo_teachers.path("point_mass-line-x"), "line_y": mompo_teachers.path("point_mass-line-y")}
     start_seeds = list(range(1000, 1000 + args.starts))
     rows, composed = [], {}
+    env = gym.make(ENV_ID)
     started = time.time()
     for seed in range(args.seeds):
         # Seeding: MOMPO seeds torch, numpy and the env from `seed`.
         model = MOMPO(
-            "MlpPolicy", env_id, seed=seed, epsilon=args.task_epsilon, teachers=teacher_paths,
-            teacher_epsilon=args.teacher_epsilon, v_min=0.0, v_max=100.0, train_freq=1, learning_starts=1000,
-            policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])), target_update_period=100,
+            "MlpPolicy", ENV_ID, seed=seed, epsilon=args.task_epsilon,
+            teachers={name: path for name, (path, _) in teachers.items()}, teacher_epsilon=args.teacher_epsilon,
+            v_min=0.0, v_max=100.0, train_freq=1, learning_starts=1000, target_update_period=100,
+            policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])), **(FAST_OPTIONS if args.fast else {}),
         )  # fmt: skip
-        print(f"seed {seed}: training the composed policy for {args.steps} steps")
-        model.learn(args.steps, progress_bar=True)
+        print(f"seed {seed}: training the composed policy for {args.steps} steps", flush=True)
+        model.learn(args.steps, progress_bar=sys.stderr.isatty())
         composed[seed] = model
-        env = gym.make(env_id)
         for start in start_seeds:
             _, distance = rollout(model_policy(model), env, start)
             rows.append({"policy": "composed", "seed": seed, "start": start, "final_distance": distance})
     elapsed = time.time() - started
 
-    teachers = {name: mompo_teachers.load(f"point_mass-{name.replace('_', '-')}") for name in teacher_paths}
-    env = gym.make(env_id)
-    trajectories = {name: [rollout(teacher_policy(t), env, s)[0] for s in start_seeds] for name, t in teachers.items()}
-    for name, teacher in teachers.items():
+    trajectories = {}
+    for name, (_, teacher) in teachers.items():
+        trajectories[name] = []
         for start in start_seeds:
-            _, distance = rollout(teacher_policy(teacher), env, start)
+            path, distance = rollout(teacher.deterministic_action, env, start)
+            trajectories[name].append(path)
             rows.append({"policy": f"teacher_{name}", "seed": "", "start": start, "final_distance": distance})
     with open(args.out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=["policy", "seed", "start", "final_distance"])
         writer.writeheader()
         writer.writerows(rows)
+    plot(args, trajectories, composed, env, start_seeds)
+    if args.video:
+        write_video(args, composed[0], start_seeds[0])
 
+    distances = np.array([r["final_distance"] for r in rows if r["policy"] == "composed"])
+    seed_medians = [float(np.median([r["final_distance"] for r in rows if r["seed"] == s])) for s in range(args.seeds)]
+    print(f"\ntraining time {elapsed:.0f} s for {args.seeds} seeds x {args.steps} steps")
+    for name in LINE_ENV_IDS:
+        d = np.array([r["final_distance"] for r in rows if r["policy"] == f"teacher_{name}"])
+        print(f"teacher {name}: final distance to the origin {d.mean():.3f} +- {d.std():.3f} m")
+    print(f"wrote {args.out / 'trajectories.png'}, {args.out / 'results.csv'}"
+          + (f", {args.out / 'composed.mp4'}" if args.video else ""))  # fmt: skip
+    print(verdict(distances, seed_medians))
+    return 0
+
+
+def plot(args: Args, trajectories: dict, composed: dict, env: gym.Env, start_seeds: list[int]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -124,16 +199,18 @@ def main() -> None:
     fig.suptitle(f"point_mass: composing the x = 0 and y = 0 teachers ({args.steps} steps per seed)", fontsize=10)
     fig.tight_layout()
     fig.savefig(args.out / "trajectories.png", dpi=120)
+    plt.close(fig)
 
-    composed_d = np.array([r["final_distance"] for r in rows if r["policy"] == "composed"])
-    print(f"\ntraining time {elapsed:.0f} s for {args.seeds} seeds x {args.steps} steps")
-    for name in ("line_x", "line_y"):
-        d = np.array([r["final_distance"] for r in rows if r["policy"] == f"teacher_{name}"])
-        print(f"teacher {name}: final distance to the origin {d.mean():.3f} +- {d.std():.3f} m")
-    print(f"composed policy: final distance to the origin {composed_d.mean():.3f} +- {composed_d.std():.3f} m "
-          f"(median {np.median(composed_d):.3f}; {np.mean(composed_d <= 0.015):.0%} of episodes within the 0.015 m target)")  # fmt: skip
-    print(f"wrote {args.out / 'trajectories.png'} and {args.out / 'results.csv'}")
+
+def write_video(args: Args, model, start: int) -> None:
+    import imageio.v2 as imageio
+
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=320, height=240)
+    frames: list[np.ndarray] = []
+    rollout(model_policy(model), env, start, frames)
+    imageio.mimwrite(args.out / "composed.mp4", frames, fps=25, macro_block_size=8)
+    env.close()
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -112,6 +112,11 @@ class MOMPO(OffPolicyAlgorithm):
         policy chooses a per-state bound epsilon_i(o) in [0, teacher_epsilon_max] through a
         bottleneck head (see docs/teachers.md). A negative bound moves away from that teacher.
     :param teacher_epsilon_max: the upper end of learned teacher bounds (< log N).
+    :param teacher_objective: each teacher's per-action objective: ``"log_prob"`` (default),
+        ``Q_T = log pi_T(a|s)``, whose E-step target is always narrower than the policy (fixed point:
+        the teacher's mode); or ``"log_ratio"``, ``log pi_T(a|s) - log pi_old(a|s)``, the per-action
+        form of the paper's ``-KL(pi || pi_T)`` (fixed point: the teacher's distribution). See
+        docs/algorithm.md, "The teacher objective".
     :param n_action_samples: N, actions sampled per state in the E-step.
     :param epsilon_mean, epsilon_stddev: M-step trust-region bounds per action dimension.
     :param reparam_weight: beta >= 0. With beta > 0 the M-step also takes beta times the pathwise
@@ -242,6 +247,7 @@ class MOMPO(OffPolicyAlgorithm):
         teachers: Sequence[Any] | Mapping[str, Any] = (),
         teacher_epsilon: float | Sequence[float] | str = 0.1,
         teacher_epsilon_max: float = 1.0,
+        teacher_objective: str = "log_prob",
         n_action_samples: int = 20,
         epsilon_mean: float = 5e-3,
         epsilon_stddev: float = 5e-6,
@@ -329,7 +335,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.flush_denormal = bool(flush_denormal)
         self.tune_allocator = bool(tune_allocator)
         self.teacher_epsilon_max = float(teacher_epsilon_max)
-        teacher_objectives = build_teacher_objectives(teachers, teacher_epsilon)
+        teacher_objectives = build_teacher_objectives(teachers, teacher_epsilon, teacher_objective)
         self.objectives = self._build_objectives(
             epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon,
             [*value_objectives, *teacher_objectives],
@@ -493,7 +499,7 @@ class MOMPO(OffPolicyAlgorithm):
         for objective in self.value_objectives:
             if isinstance(objective, TeacherObjective):
                 objective.bind(self.observation_space, self.action_space)  # type: ignore[arg-type]  # Box, checked by SB3
-                objective.pre_tanh = bool(self.policy_kwargs.get("squash_actions", False))
+                objective.pre_tanh = True  # a squashed teacher's Gaussian before its tanh, for any learner
         self.policy_kwargs.update(
             n_learned_epsilons=len(self._learned_indices()),
             epsilon_max=self.teacher_epsilon_max,

@@ -542,28 +542,56 @@ class SwitchingTeacher(nn.Module):
                 "below": self.below.describe(), "above": self.above.describe()}  # fmt: skip
 
 
+#: The per-action forms of a teacher objective (``MOMPO(teacher_objective=...)``).
+TEACHER_OBJECTIVES = ("log_prob", "log_ratio")
+
+
+def check_teacher_objective(form: Any) -> str:
+    if not isinstance(form, str) or form not in TEACHER_OBJECTIVES:
+        raise ValueError(f"teacher_objective must be one of {TEACHER_OBJECTIVES}, got {form!r}")
+    return form
+
+
 class TeacherObjective(ValueObjective):
-    """Value objective ``Q_T(s, a) = log pi_T(a | s)`` (``-log pi_T`` when epsilon < 0).
+    """A teacher's value objective, per sampled action (``-`` it when epsilon < 0: move away):
+
+    - ``form="log_prob"``: ``Q_T(s, a) = log pi_T(a | s)``. The E-step's target
+      ``q ∝ pi_old · pi_T^(1/eta)`` is always narrower than ``pi_old``; its fixed point is the
+      teacher's mode (the student's stddev keeps shrinking).
+    - ``form="log_ratio"``: ``Q_T(s, a) = log pi_T(a | s) - log pi_old(a | s)``, the per-action form
+      of ``-KL(pi || pi_T)``, the paper's objective: ``q ∝ pi_old^(1 - 1/eta) · pi_T^(1/eta)``, whose
+      fixed point is ``pi_T`` itself (a student equal to its teacher gets no push from it).
+      ``pi_old`` is the policy the samples are drawn from (:func:`mompo_sb3.update.target_pass`),
+      its density taken where the teacher's is: exact when the learner and the teacher are both
+      squashed (both before the tanh) or both unsquashed.
 
     The learner's sampled actions (normalised units of the learner's action space) are mapped
     to env units, then to the teacher's policy units. ``epsilon="learned"`` makes the bound a
-    per-state output of the policy (see ``MOMPO(teacher_epsilon="learned")``). With
-    ``pre_tanh`` (set by MOMPO for a learner with ``squash_actions``), a squashed teacher's
-    density is taken before its tanh (:meth:`Teacher.log_prob`).
+    per-state output of the policy (see ``MOMPO(teacher_epsilon="learned")``). A squashed
+    teacher's density is taken before its tanh, for every learner (:meth:`Teacher.log_prob`
+    with ``pre_tanh``; an unsquashed learner's actions are clipped to the bounds first): the
+    tanh's log-Jacobian (up to ~+13.6 nats per dimension near the bounds) would otherwise reward
+    saturated actions wherever the teacher is wide.
     """
 
     allows_negative_epsilon = True  # a negative bound: "move away from this teacher"
 
-    def __init__(self, name: str, teacher: Teacher | SwitchingTeacher, epsilon: float | str = 0.1) -> None:
+    def __init__(self, name: str, teacher: Teacher | SwitchingTeacher, epsilon: float | str = 0.1,
+                 form: str = "log_prob") -> None:  # fmt: skip
         learned = isinstance(epsilon, str) and epsilon == "learned"
         if isinstance(epsilon, str) and not learned:
             raise ValueError(f"teacher epsilon must be a number or 'learned', got {epsilon!r}")
         super().__init__(name, 0.1 if learned else float(epsilon))
         self.learned = learned
         self.teacher = teacher
+        self.form = check_teacher_objective(form)
         self.action_low: th.Tensor | None = None
         self.action_high: th.Tensor | None = None
-        self.pre_tanh = False
+        self.pre_tanh = True
+
+    @property
+    def subtracts_old_log_prob(self) -> bool:
+        return getattr(self, "form", "log_prob") == "log_ratio"  # objectives pickled before the option lack it
 
     @property
     def sign(self) -> float:
@@ -592,7 +620,7 @@ class TeacherObjective(ValueObjective):
 
     def describe(self) -> dict[str, Any]:
         return {"class": "TeacherObjective", "name": self.name, "epsilon": "learned" if self.learned else self.epsilon,
-                "teacher": self.teacher.describe()}  # fmt: skip
+                "form": getattr(self, "form", "log_prob"), "teacher": self.teacher.describe()}  # fmt: skip
 
 
 def _resolve_teacher_path(teacher: str | Path) -> Path:
@@ -609,8 +637,9 @@ def _resolve_teacher_path(teacher: str | Path) -> Path:
     )
 
 
-def build_teacher_objectives(teachers, teacher_epsilon) -> list[TeacherObjective]:
-    """Teacher objectives from MOMPO's ``teachers`` / ``teacher_epsilon`` arguments."""
+def build_teacher_objectives(teachers, teacher_epsilon, form: str = "log_prob") -> list[TeacherObjective]:
+    """Teacher objectives from MOMPO's ``teachers`` / ``teacher_epsilon`` / ``teacher_objective`` arguments."""
+    check_teacher_objective(form)
     if isinstance(teachers, dict):
         named = list(teachers.items())
     else:
@@ -631,8 +660,15 @@ def build_teacher_objectives(teachers, teacher_epsilon) -> list[TeacherObjective
             teacher = Teacher.load(_resolve_teacher_path(teacher))
         if not isinstance(teacher, (Teacher, SwitchingTeacher)):
             raise TypeError(f"teacher {name!r} must be a Teacher, a SwitchingTeacher or a path, got {type(teacher).__name__}")
-        objectives.append(TeacherObjective(name, teacher, bound))
+        objectives.append(TeacherObjective(name, teacher, bound, form))
     return objectives
 
 
-__all__ = ["SwitchingTeacher", "Teacher", "TeacherLoadError", "TeacherObjective", "build_teacher_objectives"]
+__all__ = [
+    "TEACHER_OBJECTIVES",
+    "SwitchingTeacher",
+    "Teacher",
+    "TeacherLoadError",
+    "TeacherObjective",
+    "build_teacher_objectives",
+]

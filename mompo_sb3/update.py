@@ -32,6 +32,7 @@ import torch as th
 from mompo_sb3.losses import (
     categorical_cross_entropy,
     categorical_l2_project,
+    gaussian_log_prob,
     learned_epsilon_estep,
     learned_epsilon_objective,
     mstep_loss,
@@ -182,8 +183,14 @@ def target_pass(distributions: Callable[..., TargetPass], value_objectives: Sequ
     noise = th.randn((config.n_action_samples, batch, action_dim), device=data.actions.device)  # [N, B, D]
     result = distributions(data.next_observations, rewards, discounts, noise)
     q_values = [result.q_values]
+    old_log_prob = None
     for objective in value_objectives:
-        q_values.append(objective.q_values(data.next_observations, result.actions).unsqueeze(0))  # [1, N, B]
+        q = objective.q_values(data.next_observations, result.actions)  # [N, B]
+        if getattr(objective, "subtracts_old_log_prob", False):  # a teacher's log_ratio form: log pi_T - log pi_old
+            if old_log_prob is None:  # the samples' density in the space the teacher's is taken in (pre-tanh)
+                old_log_prob = gaussian_log_prob(result.sampled, result.mean_old, result.stddev_old)
+            q = q - objective.sign * old_log_prob
+        q_values.append(q.unsqueeze(0))  # [1, N, B]
     return result._replace(q_values=th.cat(q_values, dim=0))  # [K, N, B]
 
 

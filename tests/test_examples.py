@@ -89,9 +89,33 @@ def test_showcase(tmp_path):
 
 def test_compose_point_mass_tiny(tmp_path):
     out = run_example("examples/compose_point_mass.py", "--steps", "1100", "--seeds", "1", "--starts", "2",
-                      "--out", str(tmp_path))  # fmt: skip
+                      "--no-fast", "--out", str(tmp_path))  # fmt: skip
     assert (tmp_path / "trajectories.png").exists() and (tmp_path / "results.csv").exists()
-    assert "composed policy: final distance to the origin" in out
+    import imageio.v2 as imageio
+
+    frames = imageio.mimread(tmp_path / "composed.mp4", memtest=False)
+    assert len(frames) == 500 and frames[0].shape == (240, 320, 3)  # 1000 control steps at 25 frames/s
+    last = out.strip().splitlines()[-1]
+    assert last.startswith("composed policy: median final distance to the origin ") and "over 2 episodes" in last
+    assert "the paper's picture" in last  # either way: it says whether it is
+
+
+def test_compose_point_mass_refuses_a_teacher_of_another_task_or_space(tmp_path):
+    """Checked before any training: a line-y teacher given as the x = 0 teacher (its card says so), the humanoid's
+    stand teacher (other spaces), a file that does not exist."""
+    script = ROOT / "examples" / "compose_point_mass.py"
+    cases = {
+        mompo_teachers.path("point_mass-line-y"): "trained on mompo/point_mass-line-y-v0; --teacher-x takes a teacher "
+        "of mompo/point_mass-line-x-v0",
+        mompo_teachers.path("humanoid-stand"): "observation space has shape (67,), the learner's env (4,)",
+        tmp_path / "missing.zip": "does not exist",
+    }
+    for path, message in cases.items():
+        result = subprocess.run([sys.executable, str(script), "--teacher-x", str(path), "--out", str(tmp_path)],
+                                cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and str(path) in result.stderr, result.stderr
+        assert "training" not in result.stdout
 
 
 def test_learned_epsilon_tiny(tmp_path):

@@ -89,15 +89,16 @@ def test_an_unsquashed_teacher_keeps_the_plain_density(tmp_path):
     assert not Teacher.load(tmp_path / "m.zip").squashed
 
 
-def test_a_squashed_learner_takes_a_squashed_teachers_density_before_the_tanh(squashed, tmp_path):
+def test_every_learner_takes_a_squashed_teachers_density_before_the_tanh(squashed, tmp_path):
     """For a tanh learner, Q_T is log N_T(atanh a): the teacher's Gaussian in the learner's Gaussian
-    space, with no log-Jacobian term that grows without bound near the action bounds."""
+    space, with no log-Jacobian term that grows without bound near the action bounds; an unsquashed
+    learner's (in-bounds) actions get the same density."""
     squashed.save(tmp_path / "t")
     teacher = Teacher.load(tmp_path / "t.zip")
     learner = small_model(seed=1, policy_kwargs=SQUASH, action_penalty_epsilon=None, teachers={"t": teacher})
     plain = small_model(seed=1, action_penalty_epsilon=None, teachers={"t": teacher})
     objective, unsquashed_objective = learner.value_objectives[0], plain.value_objectives[0]
-    assert objective.pre_tanh and not unsquashed_objective.pre_tanh
+    assert objective.pre_tanh and unsquashed_objective.pre_tanh
     gen = th.Generator().manual_seed(0)
     obs = th.randn(16, 3, generator=gen)
     u = th.randn(5, 16, 1, generator=gen) * 2
@@ -106,5 +107,4 @@ def test_a_squashed_learner_takes_a_squashed_teachers_density_before_the_tanh(sq
         mean, std = teacher.distribution(obs)
     expected = th.distributions.Normal(mean, std).log_prob(u).sum(-1)  # [5, 16]
     th.testing.assert_close(objective.q_values(obs, actions), expected, rtol=1e-3, atol=1e-3)
-    jacobian = th.log(1 - actions.pow(2) + 1e-6).sum(-1)
-    th.testing.assert_close(unsquashed_objective.q_values(obs, actions), expected - jacobian, rtol=1e-3, atol=1e-3)
+    th.testing.assert_close(unsquashed_objective.q_values(obs, actions), expected, rtol=1e-3, atol=1e-3)
