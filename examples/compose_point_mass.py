@@ -47,6 +47,9 @@ class Args:
     task_epsilon: float = 0.01  # KL bound of the (0, 0) task reward: 10x below the teachers', they lead
     teacher_epsilon: float = 0.1  # KL bound of each teacher
     starts: int = 6  # start positions per seed, for the final distances and the trajectory plots
+    batch_size: int = 256  # states per update
+    learning_rate: float = 1e-4  # Adam's, policy and critic
+    n_action_samples: int = 20  # actions sampled per state in the E-step
     teacher_x: Path | None = dataclasses.field(default=None, metadata={"help": "x = 0 teacher zip (default: shipped)"})
     teacher_y: Path | None = dataclasses.field(default=None, metadata={"help": "y = 0 teacher zip (default: shipped)"})
     fast: bool = dataclasses.field(default=True, metadata={"help": "bf16 where native and the compiled update"})
@@ -136,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             "MlpPolicy", ENV_ID, seed=seed, epsilon=args.task_epsilon,
             teachers={name: path for name, (path, _) in teachers.items()}, teacher_epsilon=args.teacher_epsilon,
             v_min=0.0, v_max=100.0, train_freq=1, learning_starts=1000, target_update_period=100,
+            batch_size=args.batch_size, learning_rate=args.learning_rate, n_action_samples=args.n_action_samples,
             policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])), **(FAST_OPTIONS if args.fast else {}),
         )  # fmt: skip
         print(f"seed {seed}: training the composed policy for {args.steps} steps", flush=True)

@@ -60,6 +60,12 @@ class UpdateFunctions(NamedTuple):
     logged_losses: tuple[tuple[int, str], ...]
 
 
+def _register_suite_ids(env: Any) -> None:
+    """An id of the suite (``"mompo/..."``) works without importing ``mompo_envs`` first."""
+    if isinstance(env, str) and env.startswith("mompo/"):
+        import mompo_envs  # noqa: F401  (registers the ids)
+
+
 class NonFiniteError(FloatingPointError):
     """A loss or gradient of an MO-MPO update was NaN or infinite; no parameter was changed."""
 
@@ -281,6 +287,7 @@ class MOMPO(OffPolicyAlgorithm):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
+        _register_suite_ids(env)
         super().__init__(
             policy,
             env,
@@ -850,6 +857,11 @@ class MOMPO(OffPolicyAlgorithm):
         for name in ("bf16_target", "bf16_critic"):  # a new request (True, False, "auto"), resolved for this device
             if name in kwargs:
                 kwargs[f"{name}_request"] = runtime.check_bf16_option(kwargs.pop(name), name)
+        if isinstance(env, str):  # an env id, as the constructor takes (SB3's load wants an env)
+            from stable_baselines3.common.env_util import make_vec_env
+
+            _register_suite_ids(env)
+            env = make_vec_env(env, n_envs=1)
         model = super().load(
             path, env=env, device=device, custom_objects=custom_objects, print_system_info=print_system_info,
             force_reset=force_reset, **kwargs,

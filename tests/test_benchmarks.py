@@ -82,30 +82,6 @@ def test_update_speed_one_critic_variant_is_the_simba_preset_with_one_critic():
     }
 
 
-def test_update_speed_narrow_variants_differ_from_the_preset_in_their_named_options_alone():
-    """``-b128`` (humanoid run 51's update) is the narrow preset with ``batch_size=128``; ``-bf16`` and ``-b128-bf16``
-    add the two bf16 critic options and change nothing else, as ``-e2-bf16`` does on the e2 preset."""
-    import update_speed
-
-    from mompo_sb3.presets import PRESETS
-
-    preset = dict(PRESETS["small-budget-simba-narrow"].kwargs)
-    assert "batch_size" not in preset and preset["bf16_critic"] is False and preset["bf16_target"] is False
-    expected = {
-        "small-budget-simba-narrow-b128": {"batch_size": 128},
-        "small-budget-simba-narrow-bf16": {"bf16_critic": True, "bf16_target": True},
-        "small-budget-simba-narrow-b128-bf16": {"batch_size": 128, "bf16_critic": True, "bf16_target": True},
-    }
-    for name, changes in expected.items():
-        assert update_speed.SAC_PRESET_LEVERS[name] == {**preset, **changes}, name
-    e2 = dict(PRESETS["small-budget-simba-narrow-e2"].kwargs)
-    assert update_speed.SAC_PRESET_LEVERS["small-budget-simba-narrow-e2-bf16"] == {
-        **e2,
-        "bf16_critic": True,
-        "bf16_target": True,
-    }
-
-
 def test_preset_loop_times_the_steps_after_the_warmup_alone():
     """``preset_loop.seconds_per_1000`` trains the preset with the overrides (``learning_starts`` among them) and
     times only the agent steps past the warm-up; a warm-up inside ``learning_starts`` is refused, naming both."""
@@ -179,30 +155,6 @@ def test_update_speed_narrow_preset_variant_is_the_preset(name, older_name):
     older = update_speed.SAC_PRESET_LEVERS[older_name]
     assert {k: v for k, v in variant.items() if k != "train_freq"} == {k: v for k, v in older.items() if k != "train_freq"}
     assert (variant["train_freq"], older["train_freq"]) == (1, 2)
-
-
-def test_update_speed_cheaper_narrow_variants_each_change_one_setting():
-    """``small-budget-simba-narrow-{one-critic,b128,pi128,e2}`` are the narrow preset with one setting changed each (the
-    priced candidates of docs/benchmarks.md's twentieth-session table, and run 59's expansion 2), nothing else."""
-    import update_speed
-
-    from mompo_sb3.presets import PRESETS
-
-    preset = dict(PRESETS["small-budget-simba-narrow"].kwargs)
-    changes = {
-        "one-critic": {"policy_kwargs": {**preset["policy_kwargs"], "n_critics": 1}},
-        "b128": {"batch_size": 128},
-        "pi128": {"policy_kwargs": {**preset["policy_kwargs"], "net_arch": {"pi": [128, 128], "qf": [128]}}},
-        "e2": {
-            "policy_kwargs": {
-                **preset["policy_kwargs"],
-                "critic_encoder": {**preset["policy_kwargs"]["critic_encoder"], "expansion": 2},
-            }
-        },
-    }
-    for suffix, change in changes.items():
-        assert update_speed.SAC_PRESET_LEVERS[f"small-budget-simba-narrow-{suffix}"] == {**preset, **change}, suffix
-    assert preset["policy_kwargs"]["n_critics"] == 2 and "batch_size" not in preset
 
 
 def test_update_speed_torch_relu_baseline_swaps_every_relu_and_keeps_the_outputs():

@@ -238,3 +238,15 @@ def test_shipped_humanoid_teachers_load_as_teachers(name):
     log_prob = teacher.log_prob(th.as_tensor(obs[None]), th.zeros(1, 21))
     assert log_prob.shape == (1,) and th.isfinite(log_prob).all()
     assert "note" in mompo_teachers.info(name)
+
+
+@pytest.mark.parametrize(("name", "axis"), [("point_mass-line-x", 0), ("point_mass-line-y", 1)])
+def test_shipped_line_teachers_hold_still_at_the_origin(name, axis):
+    """At rest at the origin (on its line) a line teacher's force along its line is small: it does not push along it
+    with confidence (the previous teachers pushed 1.47 and 0.35 there, 4.6 and 0.4 stddevs), so the two compose."""
+    import torch as th
+
+    mean, stddev = mompo_teachers.load(name).distribution(th.zeros(1, 4))
+    along = 1 - axis
+    assert abs(float(mean[0, along])) <= 0.3, mean
+    assert abs(float(mean[0, along])) <= 1.5 * float(stddev[0, along]), (mean, stddev)

@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -175,7 +176,9 @@ def test_serial_sweep_records_a_failed_trial_and_goes_on(tmp_path, tiny_figure):
     assert {r["variant"] for r in result["rows"]} == {"ok"}  # the failed trial is not aggregated
     rows = list(csv.DictReader((root / "trials" / "ok__s0" / "eval.csv").read_text().splitlines()))
     assert [int(r["control_steps"]) for r in rows] == [0, 150, 300]
-    assert float(rows[-1]["final_distance_median"]) >= 0.0
+    finals = [float(v) for k, v in rows[-1].items() if re.fullmatch(r"final_distance_\d+", k)]
+    assert len(finals) == TINY.eval_episodes and float(rows[-1]["final_distance_median"]) == pytest.approx(np.median(finals))
+    assert all(0.0 < d < 0.3 * math.sqrt(2) for d in finals)  # inside the arena, not at the target by chance
     assert (root / "trajectories_ok.png").is_file() and (root / "return_mean.png").is_file()
 
 

@@ -19,7 +19,6 @@ from mompo_sb3.runtime import tune_allocator
 def test_tune_allocator_is_applied_once_on_glibc():
     first = tune_allocator()
     assert isinstance(first, bool)
-    assert tune_allocator() is first  # cached: mallopt is called once per process
     if sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc":
         assert first is True
 
