@@ -48,14 +48,14 @@ class Args:
     teacher_epsilon: float = 0.1  # KL bound of each teacher
     starts: int = 6  # start positions per seed, for the final distances and the trajectory plots
     batch_size: int = 256  # states per update
-    learning_rate: float = 1e-4  # Adam's, policy and critic
+    learning_rate: float = 3e-4  # Adam's, policy and critic (the paper's 1e-4 needs about twice the steps)
     n_action_samples: int = 20  # actions sampled per state in the E-step
     teacher_x: Path | None = dataclasses.field(default=None, metadata={"help": "x = 0 teacher zip (default: shipped)"})
     teacher_y: Path | None = dataclasses.field(default=None, metadata={"help": "y = 0 teacher zip (default: shipped)"})
     fast: bool = dataclasses.field(default=True, metadata={"help": "bf16 where native and the compiled update"})
     video: bool = True
     out: Path = Path("outputs/compose_point_mass")
-    threads: int = 2  # torch threads
+    threads: int = 1  # torch threads (these small networks run faster on one)
 
 
 def parse_args(argv: list[str] | None = None) -> Args:

@@ -26,7 +26,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import mompo_envs  # noqa: F401
 import mompo_teachers
 from mompo_sb3 import MOMPO, cli
-from mompo_sb3.experiments.trial import make_push_right_teacher
+from mompo_sb3.experiments.teachers import make_push_right_teacher
 
 SMALL_NETS = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
 

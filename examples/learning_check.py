@@ -29,6 +29,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import mompo_envs  # noqa: F401
 from mompo_sb3 import MOMPO, cli
+from mompo_sb3.evaluation import run_episodes
 from mompo_sb3.runtime import FAST_OPTIONS
 
 SMALL_NETS = dict(net_arch=dict(pi=[256, 256], qf=[256, 256]))
@@ -43,22 +44,9 @@ def make_env(task: str) -> gym.Env:
 
 
 def evaluate(model: MOMPO, task: str, episodes: int, seed: int) -> dict:
-    env = make_env(task)
-    totals, vectors = [], []
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=seed + 1000 + episode)
-        done, total, vector = False, 0.0, None
-        while not done:
-            obs, reward, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
-            total += float(reward)
-            if "vector_reward" in info:
-                vector = info["vector_reward"] if vector is None else vector + info["vector_reward"]
-            done = terminated or truncated
-        totals.append(total)
-        if vector is not None:
-            vectors.append(vector)
-    result = {"return_mean": float(np.mean(totals)), "return_std": float(np.std(totals))}
-    for i, values in enumerate(np.asarray(vectors).T if vectors else []):
+    run = run_episodes(model, make_env(task), [seed + 1000 + episode for episode in range(episodes)])
+    result = run.summary()
+    for i, values in enumerate(np.asarray(run.vector_returns).T if run.vector_returns else []):
         result[f"objective_{i}_mean"] = float(values.mean())
     return result
 

@@ -227,6 +227,15 @@ def get_preset(name: str) -> Preset:
     return PRESETS[name]
 
 
+def preset_env_kwargs(name: str | None, env_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The suite env's keywords for a preset (``None``: no preset): the preset's env options, then
+    ``env_kwargs`` winning. The one place they are merged (``MOMPO.preset``, experiment trials,
+    ``mompo_teachers.train``)."""
+    options = {} if name is None else dict(get_preset(name).env_kwargs)
+    options.update(env_kwargs or {})
+    return options
+
+
 def build_preset_kwargs(name: str, env: Any, env_kwargs: Mapping[str, Any] | None, overrides: Mapping[str, Any]):
     """(MOMPO keyword arguments, env) for a preset, with ``overrides`` winning (policy_kwargs merged)."""
     preset = get_preset(name)
@@ -241,8 +250,7 @@ def build_preset_kwargs(name: str, env: Any, env_kwargs: Mapping[str, Any] | Non
 
         import mompo_envs  # noqa: F401  (registers the ids)
 
-        options = {**preset.env_kwargs, **(env_kwargs or {})}
-        env = gym.make(env, **options)
+        env = gym.make(env, **preset_env_kwargs(name, env_kwargs))
     elif env_kwargs:
         raise ValueError(
             f"env_kwargs={dict(env_kwargs)!r} apply to the suite's ids ('mompo/...') only; got env {env!r}: make the env yourself"
@@ -281,5 +289,6 @@ __all__ = [
     "Preset",
     "build_preset_kwargs",
     "get_preset",
+    "preset_env_kwargs",
     "suite_action_repeat",
 ]

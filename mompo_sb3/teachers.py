@@ -623,17 +623,25 @@ class TeacherObjective(ValueObjective):
                 "form": getattr(self, "form", "log_prob"), "teacher": self.teacher.describe()}  # fmt: skip
 
 
-def _resolve_teacher_path(teacher: str | Path) -> Path:
-    """A file path, or the name of a shipped teacher (``mompo_teachers.available()``)."""
-    candidate = Path(teacher)
-    if candidate.exists() or candidate.with_suffix(".zip").exists():
-        return candidate
+class TeacherNotFoundError(FileNotFoundError):
+    """A teacher source that is neither a file nor the name of a shipped teacher."""
+
+
+def resolve_teacher(source: str | Path) -> Path:
+    """The zip of a teacher source: a file path (with or without ``.zip``), else the name of a shipped
+    teacher (``mompo_teachers.available()``). A file that exists wins over a shipped name; neither is a
+    :class:`TeacherNotFoundError` listing the shipped names. The one resolver of MOMPO's ``teachers=``,
+    the experiments' ``TeacherSpec.source`` and the examples."""
+    path = Path(source)
+    for candidate in (path, path.with_suffix(".zip")):
+        if candidate.is_file():
+            return candidate
     import mompo_teachers
 
-    if isinstance(teacher, str) and teacher in mompo_teachers.available():
-        return mompo_teachers.path(teacher)
-    raise FileNotFoundError(
-        f"teacher {str(teacher)!r} is neither a file nor a shipped teacher; shipped: {mompo_teachers.available()}"
+    if isinstance(source, str) and source in mompo_teachers.available():
+        return mompo_teachers.path(source)
+    raise TeacherNotFoundError(
+        f"teacher {str(source)!r} is neither a file nor a shipped teacher; shipped: {mompo_teachers.available()}"
     )
 
 
@@ -657,7 +665,7 @@ def build_teacher_objectives(teachers, teacher_epsilon, form: str = "log_prob") 
     objectives = []
     for (name, teacher), bound in zip(named, bounds, strict=True):
         if isinstance(teacher, (str, Path)):
-            teacher = Teacher.load(_resolve_teacher_path(teacher))
+            teacher = Teacher.load(resolve_teacher(teacher))
         if not isinstance(teacher, (Teacher, SwitchingTeacher)):
             raise TypeError(f"teacher {name!r} must be a Teacher, a SwitchingTeacher or a path, got {type(teacher).__name__}")
         objectives.append(TeacherObjective(name, teacher, bound, form))
@@ -669,6 +677,8 @@ __all__ = [
     "SwitchingTeacher",
     "Teacher",
     "TeacherLoadError",
+    "TeacherNotFoundError",
     "TeacherObjective",
     "build_teacher_objectives",
+    "resolve_teacher",
 ]

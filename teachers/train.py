@@ -47,6 +47,8 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 import mompo_envs  # noqa: F401
 from mompo_envs import check_action_repeat
 from mompo_sb3 import MOMPO
+from mompo_sb3.evaluation import run_episodes
+from mompo_sb3.presets import preset_env_kwargs
 from mompo_sb3.runtime import FAST_OPTIONS, resolve_bf16
 
 
@@ -59,22 +61,10 @@ def evaluate(model: BaseAlgorithm, env_id: str, episodes: int, seed: int, env_kw
     to the same bound and that joint no longer explores.
     """
     env = gym.make(env_id, **(env_kwargs or {}))
-    returns, final_distances, lengths, visited = [], [], [], []
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=seed + 10_000 + episode)
-        total, done, steps = 0.0, False, 0
-        info: dict = {}
-        while not done:
-            visited.append(obs)
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += float(reward)
-            steps += 1
-            done = terminated or truncated
-        returns.append(total)
-        lengths.append(steps)
-        if "distance" in info:
-            final_distances.append(float(info["distance"]))
+    run = run_episodes(model, env, [seed + 10_000 + episode for episode in range(episodes)], record=True)
+    returns, lengths = run.returns, run.lengths
+    final_distances = [float(info["distance"]) for info in run.final_infos if "distance" in info]
+    visited = [o for states in run.visited for o in states[:-1]]  # the states the policy acted in
     result = {
         "episodes": episodes,
         "return_mean": float(np.mean(returns)),
@@ -417,14 +407,10 @@ def main(argv: list[str] | None = None) -> dict:
     if env_id not in gym.registry:
         parser.error(f"unknown task {args.task!r}; known: {sorted(k[6:-3] for k in mompo_envs.ENV_IDS)}")
     th.set_num_threads(args.threads)
-    env_kwargs: dict = {}
-    if args.preset is not None:
-        from mompo_sb3.presets import get_preset
-
-        try:
-            env_kwargs = dict(get_preset(args.preset).env_kwargs)
-        except ValueError as err:
-            parser.error(str(err))
+    try:
+        env_kwargs = preset_env_kwargs(args.preset)
+    except ValueError as err:
+        parser.error(str(err))
     if args.action_repeat is not None:
         try:  # the env's own check, before anything is written
             env_kwargs["action_repeat"] = check_action_repeat(args.action_repeat, "--action-repeat")

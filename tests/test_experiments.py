@@ -111,7 +111,7 @@ def test_config_errors_before_anything_is_written(tmp_path):
         "has no keyword\\(s\\) \\['margin'\\]": dataclasses.replace(setting, env_kwargs={"margin": 0.1}),
         "mompo has no keyword\\(s\\) \\['learning_rat'\\]": dataclasses.replace(setting, agent={"learning_rat": 1e-3}),
         "unknown env id 'mompo/nope-v0'": dataclasses.replace(setting, env_id="mompo/nope-v0"),
-        "teacher 'missing'.*neither a shipped teacher": dataclasses.replace(
+        "teacher 'missing'.*neither a file nor a shipped teacher": dataclasses.replace(
             setting, teachers=(TeacherSpec("missing", "/no/such/teacher.zip"),), teacher_epsilon=0.1
         ),
         # a point_mass teacher on the humanoid: its spaces do not match the env's
@@ -231,7 +231,8 @@ def test_ray_tune_sweep_end_to_end_and_resume(tmp_path, monkeypatch):
 def test_trial_measures_on_known_policies(tmp_path):
     """teacher_kl is 0 for the teacher itself and the learned-epsilon factory teacher drives into the wall."""
     from mompo_sb3 import MOMPO, Teacher
-    from mompo_sb3.experiments.trial import _diag_gaussian_kl, teacher_path
+    from mompo_sb3.experiments.teachers import teacher_path
+    from mompo_sb3.experiments.trial import _diag_gaussian_kl
 
     mu, std = np.array([[0.1, -0.2]]), np.array([[0.5, 0.3]])
     assert _diag_gaussian_kl(mu, std, mu, std) == pytest.approx([0.0])

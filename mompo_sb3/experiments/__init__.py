@@ -21,7 +21,8 @@ from mompo_sb3.experiments.config import (
 )
 from mompo_sb3.experiments.figures import FIGURES, get_figure
 from mompo_sb3.experiments.sweep import prepare, run_ray, run_serial, sweep_dir
-from mompo_sb3.experiments.trial import MEASURES, TEACHER_FACTORIES, run_trial
+from mompo_sb3.experiments.teachers import TEACHER_FACTORIES
+from mompo_sb3.experiments.trial import MEASURES, run_trial
 
 __all__ = [
     "FIGURES",

@@ -25,15 +25,13 @@ import itertools
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
+
+from mompo_sb3.experiments.errors import ConfigError
+from mompo_sb3.experiments.teachers import build_teacher
 
 ALGOS = ("mompo", "sac")
 GRID_KEYS = ("epsilon_task", "teacher_epsilon", "env.NAME", "agent.NAME")
-
-
-class ConfigError(ValueError):
-    """An experiment config that cannot run (raised before any trial starts)."""
 
 
 @dataclass(frozen=True)
@@ -52,7 +50,7 @@ class TeacherSpec:
 
     :param name: the objective's name (``train/<name>/...`` logs, result columns).
     :param source: a shipped teacher's name (``mompo_teachers.available()``), a path to an SB3 zip,
-        or ``"factory:NAME"`` (a teacher built for the experiment, :data:`mompo_sb3.experiments.trial.TEACHER_FACTORIES`).
+        or ``"factory:NAME"`` (a teacher built for the experiment, :data:`mompo_sb3.experiments.teachers.TEACHER_FACTORIES`).
     :param switch: instead of ``source``, two teachers switched on an observation feature.
     :param stddev_scale: multiply the teacher's stddev per action dimension (:meth:`mompo_sb3.Teacher.with_stddev_scale`).
     """
@@ -331,8 +329,6 @@ def validate(trials: Sequence[Trial], check_teachers: bool = True) -> None:
 def _check_teachers(setting: Setting) -> None:
     import gymnasium as gym
 
-    from mompo_sb3.experiments.trial import build_teacher
-
     env = gym.make(setting.env_id, **setting.env_kwargs)
     try:
         for spec in setting.teachers:
@@ -343,16 +339,3 @@ def _check_teachers(setting: Setting) -> None:
                 raise ConfigError(f"setting {setting.label!r}: teacher {spec.name!r}: {err}") from err
     finally:
         env.close()
-
-
-def resolve_teacher_source(source: str) -> Path:
-    """A shipped name or a path -> the zip's path (``ConfigError`` if neither exists)."""
-    import mompo_teachers
-
-    if source in mompo_teachers.available():
-        return mompo_teachers.path(source)
-    path = Path(source)
-    for candidate in (path, path.with_suffix(".zip")):
-        if candidate.is_file():
-            return candidate
-    raise ConfigError(f"teacher source {source!r} is neither a shipped teacher {mompo_teachers.available()} nor a file")

@@ -30,75 +30,18 @@ from typing import Any
 
 import numpy as np
 
-from mompo_sb3.experiments.config import ConfigError, Setting, TeacherSpec, Trial, resolve_teacher_source
-from mompo_sb3.presets import suite_action_repeat
+from mompo_sb3.evaluation import run_episodes
+from mompo_sb3.experiments.config import Setting, Trial
+from mompo_sb3.experiments.teachers import build_teacher
+from mompo_sb3.presets import preset_env_kwargs, suite_action_repeat
 
 #: Extra per-evaluation measures a figure may ask for (``Figure.measures``).
 MEASURES = ("final_distance", "teacher_kl", "learned_epsilon")
 
 
-def make_push_right_teacher(path: Path) -> Path:
-    """A misleading point_mass teacher: mean action (+0.8, 0) everywhere, stddev ~0.31 (it drives into the wall x = +0.3)."""
-    import torch as th
-
-    from mompo_sb3.mompo import MOMPO
-
-    model = MOMPO(
-        "MlpPolicy", "mompo/point_mass-line-x-v0", seed=123, policy_kwargs={"net_arch": {"pi": [64, 64], "qf": [64]}}
-    )
-    with th.no_grad():
-        model.policy.actor.mean_head.weight.zero_()
-        model.policy.actor.mean_head.bias.copy_(th.tensor([0.8, 0.0]))
-        model.policy.actor.stddev_head.weight.zero_()
-        model.policy.actor.stddev_head.bias.fill_(-1.0)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.zip")
-    model.save(tmp)
-    os.replace(tmp, path)  # atomic: trials building it at once never read a half-written file
-    return path
-
-
-#: Teachers built for an experiment (``TeacherSpec(source="factory:NAME")``), written once per sweep.
-TEACHER_FACTORIES: dict[str, Callable[[Path], Path]] = {"point_mass-push-right": make_push_right_teacher}
-
-
-def teacher_path(source: str, cache_dir: Path | None) -> Path:
-    if source.startswith("factory:"):
-        name = source[len("factory:") :]
-        if name not in TEACHER_FACTORIES:
-            raise ConfigError(f"unknown teacher factory {name!r}; known: {sorted(TEACHER_FACTORIES)}")
-        if cache_dir is None:
-            import tempfile
-
-            cache_dir = Path(tempfile.mkdtemp(prefix="mompo_teachers_"))
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        path = cache_dir / f"{name}.zip"
-        return path if path.is_file() else TEACHER_FACTORIES[name](path)
-    return resolve_teacher_source(source)
-
-
-def build_teacher(spec: TeacherSpec, cache_dir: Path | None):
-    """The :class:`~mompo_sb3.Teacher` (or :class:`~mompo_sb3.SwitchingTeacher`) of a spec."""
-    from mompo_sb3.teachers import SwitchingTeacher, Teacher
-
-    if spec.switch is not None:
-        sw = spec.switch
-        below = Teacher.load(teacher_path(sw.below, cache_dir))
-        above = Teacher.load(teacher_path(sw.above, cache_dir))
-        return SwitchingTeacher(sw.feature_index, sw.threshold, below, above)
-    assert spec.source is not None
-    teacher = Teacher.load(teacher_path(spec.source, cache_dir))
-    return teacher if spec.stddev_scale is None else teacher.with_stddev_scale(spec.stddev_scale)
-
-
 def env_kwargs_of(setting: Setting) -> dict[str, Any]:
     """The env's keywords: the preset's env options, then the setting's."""
-    kwargs: dict[str, Any] = {}
-    if setting.preset is not None:
-        from mompo_sb3.presets import get_preset
-
-        kwargs.update(get_preset(setting.preset).env_kwargs)
-    kwargs.update(setting.env_kwargs)
-    return kwargs
+    return preset_env_kwargs(setting.preset, setting.env_kwargs)
 
 
 def make_env(setting: Setting):
@@ -147,23 +90,13 @@ def _diag_gaussian_kl(mu_p, std_p, mu_q, std_q) -> np.ndarray:  # KL(p || q) per
 def evaluate(model, setting: Setting, trial: Trial, episodes: int, cache: dict) -> tuple[dict[str, float], list[dict]]:
     """Deterministic episodes on seeds 10000 + k: return, and the figure's measures over the visited states."""
     env = cache.setdefault("eval_env", make_env(setting))
-    returns, finals, visited, traj_rows = [], [], [], []
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=10_000 + episode)
-        done, total, t = False, 0.0, 0
-        while not done:
-            visited.append(obs)
-            if "final_distance" in trial.measures:
-                traj_rows.append({"episode": episode, "t": t, "x": float(obs[0]), "y": float(obs[1])})
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, _ = env.step(action)
-            total += float(reward)
-            t += 1
-            done = terminated or truncated
+    episodes_run = run_episodes(model, env, [10_000 + k for k in range(episodes)], record=True)
+    returns, finals, traj_rows = episodes_run.returns, [], []
+    for episode, path in enumerate(episodes_run.visited):
         if "final_distance" in trial.measures:
-            traj_rows.append({"episode": episode, "t": t, "x": float(obs[0]), "y": float(obs[1])})
-            finals.append(float(np.linalg.norm(obs[:2])))
-        returns.append(total)
+            traj_rows += [{"episode": episode, "t": t, "x": float(o[0]), "y": float(o[1])} for t, o in enumerate(path)]
+            finals.append(float(np.linalg.norm(path[-1][:2])))
+    visited = [o for path in episodes_run.visited for o in path[:-1]]  # the states the policy acted in
     row: dict[str, float] = {"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns))}
     if finals:
         row["final_distance_median"] = float(np.median(finals))
