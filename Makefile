@@ -10,7 +10,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 export MUJOCO_GL ?= egl
 
-.PHONY: setup demo showcase test lint bench clean
+.PHONY: setup demo showcase test docs-check lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -28,7 +28,10 @@ showcase: $(STAMP)
 	$(PY) examples/showcase.py --out docs/showcase
 
 test: lint
-	$(PY) -m pytest -q -p no:cacheprovider -n auto --durations=20
+	$(PY) -m pytest -q -p no:cacheprovider -n auto --durations=20 -m "not docs"
+
+docs-check: $(STAMP)
+	$(PY) -m pytest -q -p no:cacheprovider -m docs
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

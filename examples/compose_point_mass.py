@@ -21,8 +21,11 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import multiprocessing
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import gymnasium as gym
@@ -42,20 +45,21 @@ MEDIAN_TARGET, SEED_MEDIAN_TARGET = 0.03, 0.05
 
 @dataclasses.dataclass
 class Args:
-    steps: int = 6_000  # env steps of training per seed
+    steps: int = 12_000  # env steps of training per seed
     seeds: int = 3  # independent composed policies
     task_epsilon: float = 0.01  # KL bound of the (0, 0) task reward: 10x below the teachers', they lead
     teacher_epsilon: float = 0.1  # KL bound of each teacher
     starts: int = 6  # start positions per seed, for the final distances and the trajectory plots
     batch_size: int = 256  # states per update
-    learning_rate: float = 3e-4  # Adam's, policy and critic (the paper's 1e-4 needs about twice the steps)
+    learning_rate: float = 1e-4  # Adam's, policy and critic (the paper's)
     n_action_samples: int = 20  # actions sampled per state in the E-step
     teacher_x: Path | None = dataclasses.field(default=None, metadata={"help": "x = 0 teacher zip (default: shipped)"})
     teacher_y: Path | None = dataclasses.field(default=None, metadata={"help": "y = 0 teacher zip (default: shipped)"})
     fast: bool = dataclasses.field(default=True, metadata={"help": "bf16 where native and the compiled update"})
     video: bool = True
     out: Path = Path("outputs/compose_point_mass")
-    threads: int = 1  # torch threads (these small networks run faster on one)
+    threads: int = 1  # torch threads per seed (these small networks run faster on one)
+    workers: int = 0  # seeds trained at once, one process each (0: one per CPU core, at most --seeds)
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -120,6 +124,29 @@ def verdict(distances: np.ndarray, seed_medians: list[float]) -> str:
                f"NOT the paper's picture (it needs a median <= {MEDIAN_TARGET} m and every seed's < {SEED_MEDIAN_TARGET} m)"))  # fmt: skip
 
 
+def train_seed(args: Args, seed: int, teacher_paths: dict[str, str], start_seeds: list[int]):
+    """Train one composed policy (saved to ``OUT/composed_seed{seed}.zip``); its rows and trajectories."""
+    th.set_num_threads(args.threads)
+    # Seeding: MOMPO seeds torch, numpy and the env from `seed`.
+    model = MOMPO(
+        "MlpPolicy", ENV_ID, seed=seed, epsilon=args.task_epsilon, teachers=teacher_paths,
+        teacher_epsilon=args.teacher_epsilon, v_min=0.0, v_max=100.0, train_freq=1, learning_starts=1000,
+        target_update_period=100, batch_size=args.batch_size, learning_rate=args.learning_rate,
+        n_action_samples=args.n_action_samples, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
+        **(FAST_OPTIONS if args.fast else {}),
+    )  # fmt: skip
+    model.learn(args.steps)
+    model.save(args.out / f"composed_seed{seed}.zip")
+    env = gym.make(ENV_ID)
+    rows, paths = [], []
+    for start in start_seeds:
+        path, distance = rollout(model_policy(model), env, start)
+        rows.append({"policy": "composed", "seed": seed, "start": start, "final_distance": distance})
+        paths.append(path)
+    print(f"seed {seed}: trained, median final distance {np.median([r['final_distance'] for r in rows]):.3f} m", flush=True)
+    return rows, paths
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -127,28 +154,22 @@ def main(argv: list[str] | None = None) -> int:
     except DemoInputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    th.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
     start_seeds = list(range(1000, 1000 + args.starts))
-    rows, composed = [], {}
     env = gym.make(ENV_ID)
+    paths = {name: str(path) for name, (path, _) in teachers.items()}
+    jobs = [(args, seed, paths, start_seeds) for seed in range(args.seeds)]
+    workers = max(1, min(args.workers or (os.cpu_count() or 1), args.seeds))
+    print(f"training {args.seeds} composed policies for {args.steps} steps each, {workers} at a time", flush=True)
     started = time.time()
-    for seed in range(args.seeds):
-        # Seeding: MOMPO seeds torch, numpy and the env from `seed`.
-        model = MOMPO(
-            "MlpPolicy", ENV_ID, seed=seed, epsilon=args.task_epsilon,
-            teachers={name: path for name, (path, _) in teachers.items()}, teacher_epsilon=args.teacher_epsilon,
-            v_min=0.0, v_max=100.0, train_freq=1, learning_starts=1000, target_update_period=100,
-            batch_size=args.batch_size, learning_rate=args.learning_rate, n_action_samples=args.n_action_samples,
-            policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])), **(FAST_OPTIONS if args.fast else {}),
-        )  # fmt: skip
-        print(f"seed {seed}: training the composed policy for {args.steps} steps", flush=True)
-        model.learn(args.steps, progress_bar=sys.stderr.isatty())
-        composed[seed] = model
-        for start in start_seeds:
-            _, distance = rollout(model_policy(model), env, start)
-            rows.append({"policy": "composed", "seed": seed, "start": start, "final_distance": distance})
+    if workers == 1:
+        results = [train_seed(*job) for job in jobs]
+    else:  # one process per seed (spawned: torch's threads do not survive a fork)
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            results = list(pool.map(train_seed, *zip(*jobs, strict=True)))
     elapsed = time.time() - started
+    rows = [row for seed_rows, _ in results for row in seed_rows]
+    composed = {seed: paths_of_seed for seed, (_, paths_of_seed) in enumerate(results)}
 
     trajectories = {}
     for name, (_, teacher) in teachers.items():
@@ -163,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         writer.writerows(rows)
     plot(args, trajectories, composed, env, start_seeds)
     if args.video:
-        write_video(args, composed[0], start_seeds[0])
+        write_video(args, MOMPO.load(args.out / "composed_seed0.zip", device="cpu"), start_seeds[0])
 
     distances = np.array([r["final_distance"] for r in rows if r["policy"] == "composed"])
     seed_medians = [float(np.median([r["final_distance"] for r in rows if r["seed"] == s])) for s in range(args.seeds)]
@@ -186,9 +207,7 @@ def plot(args: Args, trajectories: dict, composed: dict, env: gym.Env, start_see
     panels = 2 + args.seeds
     fig, axes = plt.subplots(1, panels, figsize=(3.2 * panels, 3.4), sharex=True, sharey=True)
     titles = ["teacher: x = 0", "teacher: y = 0"] + [f"composed, seed {s}" for s in range(args.seeds)]
-    sets = [trajectories["line_x"], trajectories["line_y"]] + [
-        [rollout(model_policy(composed[s]), env, start)[0] for start in start_seeds] for s in range(args.seeds)
-    ]
+    sets = [trajectories["line_x"], trajectories["line_y"]] + [composed[s] for s in range(args.seeds)]
     for ax, title, paths in zip(axes, titles, sets, strict=True):
         for p in paths:
             ax.plot(p[:, 0], p[:, 1], lw=1.2)

@@ -119,6 +119,7 @@ def test_update_flops_rate_is_measured():
     assert update_flops.matmul_rate(64, 64, 64, seconds=0.05) > 1e8  # > 0.1 GFLOP/s on any machine this runs on
 
 
+@pytest.mark.docs
 def test_update_speed_narrow_simba_variant_is_run_46s_command():
     """``small-budget-simba-w128-e4-h128`` is the update humanoid run 46 trained with: the ``small-budget-simba``
     preset with run46.sh's ``--set`` overrides (train_freq aside, which the update's cost does not see)."""

@@ -47,6 +47,7 @@ def test_plot_curves_table_of_targets(tmp_path):
     assert not (tmp_path / "x.png").exists()
 
 
+@pytest.mark.docs
 def test_docs_seed_table_is_the_csvs():
     """docs/humanoid.md's "Every seed at a glance" is what seed_table.sh reads off the committed eval CSVs today: a
     run added to the script, or a CSV re-exported, without the page regenerated fails here."""

@@ -188,6 +188,7 @@ def run_script_overrides(name: str) -> dict:
     return parse_overrides([quoted or plain for quoted, plain in items])
 
 
+@pytest.mark.docs
 def test_small_budget_sac_preset_is_run_26s_command():
     """``small-budget-sac`` is ``small-budget`` with run 26's ``--set`` overrides, up to the categorical support
     (unused by the scalar critics; the preset does not fit it, so it needs no v_min/v_max outside the suite)."""
@@ -212,6 +213,7 @@ def _teacher_command(task: str) -> tuple[str, dict]:
     return record["preset"], parse_overrides([words[i + 1] for i, word in enumerate(words) if word == "--set"])
 
 
+@pytest.mark.docs
 @pytest.mark.parametrize("source", ["run39.sh", "run41.sh", "run42.sh"])
 def test_small_budget_simba_preset_is_runs_39_to_42s_command(source):
     """``small-budget-simba`` is ``small-budget-sac`` with the ``--set`` overrides of humanoid runs 39, 41 and 42 (run
@@ -224,6 +226,7 @@ def test_small_budget_simba_preset_is_runs_39_to_42s_command(source):
     assert PRESETS["small-budget-simba"].env_kwargs == {"action_repeat": 2}
 
 
+@pytest.mark.docs
 @pytest.mark.parametrize("source", ["run46.sh", "humanoid-stand teacher"])
 def test_small_budget_simba_narrow_preset_is_the_stand_teacher_s_command(source):
     """``small-budget-simba-narrow`` is ``small-budget-simba`` with the ``--set`` overrides of humanoid run 46
@@ -241,6 +244,7 @@ def test_small_budget_simba_narrow_preset_is_the_stand_teacher_s_command(source)
     assert PRESETS["small-budget-simba-narrow"].env_kwargs == {"action_repeat": 2}
 
 
+@pytest.mark.docs
 def test_small_budget_simba_narrow_e2_preset_is_run_59s_command():
     """``small-budget-simba-narrow-e2`` is ``small-budget-simba-narrow`` with humanoid run 59's ``--set`` override
     (run59.sh: the residual block's expansion 2), and builds that block (128 -> 256 -> 128) in both critics."""
@@ -260,6 +264,7 @@ def test_small_budget_simba_narrow_e2_preset_is_run_59s_command():
     assert model.train_freq.frequency == 1 and model.policy.obs_normalizer is not None
 
 
+@pytest.mark.docs
 @pytest.mark.parametrize("source", ["run64.sh", "run70.sh"])
 def test_small_budget_simba_narrow_e2_rscale_preset_is_runs_64_and_70s_command(source):
     """``small-budget-simba-narrow-e2-rscale`` is ``small-budget-simba-narrow-e2`` with humanoid runs 64 and 70's
