@@ -136,6 +136,15 @@ _add(
                 teachers=AXIS_TEACHERS,
                 teacher_epsilon=0.1,
             ),
+            # the paper's objective form, -KL(pi || pi_T) per action (docs/algorithm.md, 6b), beside the default
+            Setting(
+                "composed, log_ratio",
+                "mompo/point_mass-origin-v0",
+                agent={**POINT_MASS_AGENT, "teacher_objective": "log_ratio"},
+                epsilon_task=0.01,
+                teachers=LINE_TEACHERS,
+                teacher_epsilon=0.1,
+            ),
         ),
         scales={
             "small": Budget(steps=12_000, eval_every=2_000, eval_episodes=6, seeds=10),
