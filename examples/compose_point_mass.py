@@ -59,7 +59,7 @@ class Args:
     video: bool = True
     out: Path = Path("outputs/compose_point_mass")
     threads: int = 1  # torch threads per seed (these small networks run faster on one)
-    workers: int = 0  # seeds trained at once, one process each (0: one per CPU core, at most --seeds)
+    workers: int = 0  # seeds trained at once, one process of one thread each (0: all of them)
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -159,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     env = gym.make(ENV_ID)
     paths = {name: str(path) for name, (path, _) in teachers.items()}
     jobs = [(args, seed, paths, start_seeds) for seed in range(args.seeds)]
-    workers = max(1, min(args.workers or (os.cpu_count() or 1), args.seeds))
+    # all at once by default: on 2 cores three 1-thread seeds take ~3/4 of the time of two rounds of two
+    workers = max(1, min(args.workers or args.seeds, args.seeds))
     print(f"training {args.seeds} composed policies for {args.steps} steps each, {workers} at a time", flush=True)
     started = time.time()
     if workers == 1:
