@@ -22,7 +22,6 @@ import csv
 import dataclasses
 import json
 import multiprocessing
-import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
