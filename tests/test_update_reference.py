@@ -26,9 +26,10 @@ REFERENCE = Path(__file__).parent / "data" / "update_reference.json"
 
 def _configs():
     import mompo_envs  # noqa: F401
-    import mompo_teachers
 
-    teachers = {"x": mompo_teachers.path("point_mass-line-x"), "y": mompo_teachers.path("point_mass-line-y")}
+    # the line teachers the reference was recorded with (shipped until 2026-12-25; slim copies, the actor alone):
+    # the reference pins MOMPO's update, so its inputs must not change when the shipped teachers do
+    teachers = {axis: REFERENCE.parent / f"point_mass-line-{axis}-reference.zip" for axis in ("x", "y")}
     return {
         "paper": lambda: small_model(seed=0),
         "teachers-learned": lambda: small_model(
