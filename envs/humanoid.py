@@ -129,7 +129,7 @@ class HumanoidEnv(DmControlEnv):
         obs[21] = xpos[self._head, 2]
         torso_pos = xpos[self._torso]
         # One vector-matrix product per limb, as dm_control computes them: bitwise parity on every CPU (a batched
-        # [4, 3] @ [3, 3] matmul rounded 1e-17 differently on an AVX2-only AMD EPYC).
+        # [4, 3] @ [3, 3] matmul rounded 1e-17 differently on an AVX2-only CPU).
         for k, limb in enumerate(self._limbs):
             obs[22 + 3 * k : 25 + 3 * k] = (xpos[limb] - torso_pos).dot(torso_frame)
         obs[34:37] = xmat[self._torso, 6:9]

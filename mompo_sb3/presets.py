@@ -1,71 +1,22 @@
-"""Named configurations of MOMPO: the paper's, and one for learning the humanoid on a small budget.
+"""Named configurations of MOMPO: the paper's, and the configurations that learn the humanoid on a small budget.
 
-``MOMPO.preset("small-budget", "MlpPolicy", "mompo/humanoid-stand-v0")`` builds the agent and
-its environment in one word; any keyword argument passed beside it wins over the preset's.
-Each lever of ``small-budget`` stands alone (a keyword argument of ``MOMPO``, its policy or the
-suite's environments) and its effect is measured in ``docs/benchmarks.md``:
+``MOMPO.preset(NAME, "MlpPolicy", "mompo/humanoid-stand-v0")`` builds the agent and its environment in one
+word; any keyword argument passed beside it wins over the preset's (``policy_kwargs`` merges key by key), and
+a suite id is made with the preset's env options (``action_repeat``).
 
-| lever | setting | why (``docs/humanoid.md``) |
+| preset | what it is | for |
 |---|---|---|
-| observation normalisation | ``policy_kwargs.normalize_observations=True`` | running mean/var inside the model |
-| critic support fitted to the rewards | ``v_min=0``, ``v_max=action_repeat / (1 - gamma)``, 101 atoms, ``atom_spacing="symlog"`` (gaps of 0.001 near 0, ~10% apart above 1) | resolves small early returns |
-| critic that encodes the state once | ``policy_kwargs.critic_encoder`` (2 residual LayerNorm blocks, width 256), head ``qf=[256]`` | the B x N target pairs cost a small head each |
-| replay ratio | ``train_freq=2``: one update per 2 agent steps (0.25 per control step with action repeat 2), what 2 cores afford for 1M control steps in 2 hours | |
-| action repeat | env ``action_repeat=2`` | half the decisions per episode |
-| speed | ``bf16_target="auto"``, ``bf16_critic="auto"`` (bf16 where the CPU has it natively, fp32 elsewhere), ``compile_update`` | the update's cost |
+| ``paper`` | MOMPO's defaults: the paper's appendix | the paper's experiments |
+| ``small-budget`` | MO-MPO with the small-budget levers: observation normalisation, a state-encoding residual critic on a fitted symlog support, one update per 2 agent steps, action repeat 2, the fast options | the levers on their own (stays at random level on humanoid-stand) |
+| ``small-budget-sac`` | that budget with SAC's critic, networks, bootstrap and task step inside MOMPO (two scalar ReLU critics, the pathwise soft step alone, learned entropy); teacher objectives keep MO-MPO's E-step and weighted fit | the first configuration to learn humanoid-stand here |
+| ``small-budget-simba`` | ``small-budget-sac`` with observation normalisation and SimBa's critic (one residual LayerNorm block, the action at its input), fp32 | |
+| ``small-budget-simba-narrow`` | SimBa's block at width 128 (expansion 4), one update per agent step | the shipped stand teacher's configuration |
+| ``small-budget-simba-narrow-e2`` | the block at expansion 2: about SB3's SAC's update time | |
+| ``small-budget-simba-narrow-e2-rscale`` | with ``reward_scale="auto"`` (the return in units of the buffer's mean absolute reward) | **learning humanoid-stand from scratch on two CPU cores** |
 
-``small-budget-sac`` keeps that budget (replay ratio, action repeat, speed options) and takes the
-task's policy step and critic from SAC (humanoid run 26, the configuration that learns
-humanoid-stand here): two scalar critics learned by squared error (``critic_type="scalar"``,
-``n_critics=2``), ReLU MLPs of 256x256 (``torso="relu"``) and SAC's actor heads
-(``actor_heads="sac"``), raw observations, the task's step the pathwise one alone in reward units
-(``task_fit=False``, ``reparam_weight=1``) with SAC's learned entropy bonus in the step and in the
-critic's target (``entropy_coef="auto"``, ``soft_target=True``), the bootstrap from 2 samples of the
-current policy (``bootstrap_policy="online"``, ``n_action_samples=2``), one-step returns, Polyak
-targets (``tau=0.005`` every update), lr 3e-4, no action penalty, loose trust regions (1.0). Teacher
-objectives keep MO-MPO's E-step and weighted fit, each with its own bound, but over the preset's 2
-samples of the current policy: their fit then has no trust region across updates, and learned bounds
-need ``teacher_epsilon_max < log 2``. With teachers, pass ``n_action_samples`` (e.g. 20) beside the
-preset; how well the preset composes teachers is not measured yet.
-
-``small-budget-simba`` is ``small-budget-sac`` with the two levers that took the humanoid off the
-floor sooner and higher (humanoid runs 39, 41 and 42, the shipped stand teacher's command): running
-observation normalisation inside the model, and SimBa's critic for each of the two scalar critics
-(the observation and the action through one residual LayerNorm block of width 256, expansion 2,
-``critic_encoder={"width": 256, "blocks": 1, "expansion": 2, "action_input": "encoder"}``, then a
-256 head), with a 256x256 actor, in fp32 (``bf16_target=False, bf16_critic=False``: the runs were
-measured so; the update costs 2.3-2.6x ``small-budget-sac``'s, ``docs/benchmarks.md``; with bf16 critics the
-narrow and e2 presets below stayed at the reward floor to 400k control steps on seed 0 where fp32 left it at 200k,
-humanoid runs 67-69). On humanoid-stand
-it reached 520.4 (seed 0) and 780.3 (seed 1) at 1M control steps (``docs/humanoid.md``).
-
-``small-budget-simba-narrow`` is ``small-budget-simba`` with a narrower critic and twice the replay ratio (humanoid
-run 46's command): the residual block at width 128 (expansion 4: 128 -> 512 -> 128, the action at its input) and a
-128 head, about the matrix-product work of SAC's 256x256 critics (1.31 GFLOP per update against the preset's 2.67;
-the update 1.29x SAC's since the sign-backward ReLU of the nineteenth session, 1.35-1.48x before, against 2.16-2.30x, ``docs/benchmarks.md``), with one update per agent step (``train_freq=1``: 0.5 per control step with
-action repeat 2). On humanoid-stand, seed 0, it reached 672.1 at 550k control steps (the first seed-0 run over 600),
-819.1 at 750k and 865.5 at 1M, 3.95 h on 2 cores (``docs/humanoid.md``, run 46; its best model, 869.1 at 950k, is the
-shipped stand teacher). On seeds 1 and 2 it learns more slowly (482.0 and 572.4 at 650k, runs 47-48; seed 2 alone on
-2 cores, run 50: 533.4 at 700k in 2.01 h; seed 1 alone on 2 cores, run 52: 512.5 at 1M in 3.75 h). With a batch of 128 (half the update's
-products) it learned more slowly on seed 0: 480.8 at 600k against 771.7 (run 51).
-
-``small-budget-simba-narrow-e2`` is ``small-budget-simba-narrow`` with the residual block at expansion 2 (128 -> 256 ->
-128; humanoid run 59's command): SAC's critics' matrix-product work (0.84 GFLOP per update) and 0.79x the narrow
-preset's update (16.9 against 21.4 ms, 1.15x SB3's SAC, ``docs/benchmarks.md``). On humanoid-stand, seed 0, it learned
-more slowly per control step (375.9 at 600k against 771.7) and faster per hour: 703.9 at 700k control steps in
-1.55 h, 757.7 at 1M in 2.21 h on 2 cores. Its other seeds vary widely (seed 1 over 600 within 2 hours, seed 2 still
-at the floor at 800k): every seed of both narrow presets is in ``docs/humanoid.md``, "Every seed at a glance", a
-table generated from the committed eval CSVs.
-
-``small-budget-simba-narrow-e2-rscale`` is ``small-budget-simba-narrow-e2`` with ``reward_scale="auto"`` (humanoid runs
-64 and 70's command): the critics learn the return in units of the stored rewards' mean absolute value (read from
-the replay buffer every 1000 updates, at most 100x), so that their values stay ~1 / (1 - gamma) whether the humanoid
-earns ~0.01 per step on the floor or ~1 standing (MR.Q's reward scaling). The update is the e2 preset's (the scale
-is one multiplication per batch: 9.1-9.5 ms both, ``docs/benchmarks.md``); the training loop measured ~1.06x at the
-median (``benchmarks/preset_loop.py``). On humanoid-stand, seed 0: 614.7 at 700k control steps (run 64, an AVX2 VM,
-2.21 h) and **645.3 at 900k in 1.93 h** (run 70) on the AVX-512 Zen 5 VM where the e2 preset alone ended at 548.0
-(run 66); on seed 2, 441.5 at 750k (run 63, where the e2 preset alone stayed at the floor to 800k). Two seeds, three
-runs: evidence for the lever, not a verdict on it (``docs/humanoid.md``).
+The SAC-step presets keep fp32 critics: with bf16 critics the humanoid stayed at the reward floor. What
+each lever does and what it was measured to be worth, seed by seed: ``docs/humanoid.md``; the update's cost:
+``docs/benchmarks.md``.
 """
 
 from __future__ import annotations
@@ -107,7 +58,7 @@ _SMALL_BUDGET_KWARGS: dict[str, Any] = {
     "learning_starts": 5000,
     **FAST_OPTIONS,
 }
-#: humanoid run 26's settings over ``small-budget`` (docs/results/humanoid-stand/scripts/run26.sh)
+#: SAC's update inside MOMPO, over ``small-budget`` (``small-budget-sac``)
 SAC_UPDATE_KWARGS: dict[str, Any] = {
     "learning_rate": 3e-4,
     "n_steps": 1,
@@ -158,7 +109,7 @@ PRESETS: dict[str, Preset] = {
         env_kwargs={"action_repeat": 2},
     ),
 }
-#: humanoid runs 39, 41 and 42's ``--set`` overrides on ``small-budget-sac`` (docs/results/humanoid-stand/scripts/)
+#: observation normalisation and SimBa's critic, over ``small-budget-sac`` (``small-budget-simba``)
 SIMBA_KWARGS: dict[str, Any] = {
     "policy_kwargs": {
         "normalize_observations": True,
@@ -184,7 +135,7 @@ _add_preset_on(
     "residual LayerNorm block, width 256), fp32: the shipped humanoid-stand teacher's configuration.",
     SIMBA_KWARGS,
 )
-#: humanoid run 46's ``--set`` overrides on ``small-budget-simba`` (docs/results/humanoid-stand/scripts/run46.sh)
+#: a narrower SimBa critic at one update per agent step, over ``small-budget-simba``
 NARROW_SIMBA_KWARGS: dict[str, Any] = {
     "policy_kwargs": {
         "critic_encoder": {"width": 128, "blocks": 1, "expansion": 4, "action_input": "encoder"},
@@ -196,10 +147,10 @@ _add_preset_on(
     "small-budget-simba",
     "small-budget-simba-narrow",
     "small-budget-simba with a narrower SimBa critic (the block at width 128, expansion 4, a 128 head: about SAC's "
-    "256x256 critics' work) and one update per agent step (0.5 per control step): humanoid run 46's configuration.",
+    "256x256 critics' work) and one update per agent step (0.5 per control step): the stand teacher's configuration.",
     NARROW_SIMBA_KWARGS,
 )
-#: humanoid run 59's ``--set`` override on ``small-budget-simba-narrow`` (docs/results/humanoid-stand/scripts/run59.sh)
+#: SimBa's block at expansion 2, over ``small-budget-simba-narrow``
 NARROW_E2_KWARGS: dict[str, Any] = {
     "policy_kwargs": {"critic_encoder": {**NARROW_SIMBA_KWARGS["policy_kwargs"]["critic_encoder"], "expansion": 2}},
 }
@@ -207,16 +158,16 @@ _add_preset_on(
     "small-budget-simba-narrow",
     "small-budget-simba-narrow-e2",
     "small-budget-simba-narrow with the residual block's expansion 2 (128 -> 256 -> 128): SAC's 256x256 critics' "
-    "matrix-product work and about SAC's update time; humanoid run 59's configuration.",
+    "matrix-product work and about SAC's update time.",
     NARROW_E2_KWARGS,
 )
-#: humanoid runs 64 and 70's ``--set`` override on ``small-budget-simba-narrow-e2`` (scripts/run64.sh, run70.sh)
+#: reward scaling, over ``small-budget-simba-narrow-e2``
 REWARD_SCALE_KWARGS: dict[str, Any] = {"reward_scale": "auto"}
 _add_preset_on(
     "small-budget-simba-narrow-e2",
     "small-budget-simba-narrow-e2-rscale",
     "small-budget-simba-narrow-e2 with reward_scale='auto' (the critics learn the return divided by the stored rewards' "
-    "mean absolute value, at most 100x): humanoid runs 64 and 70's configuration.",
+    "mean absolute value, at most 100x): the configuration for learning the humanoid from scratch.",
     REWARD_SCALE_KWARGS,
 )
 

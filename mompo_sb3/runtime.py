@@ -6,7 +6,7 @@ PyTorch's CPU allocator has no cache: every intermediate tensor is a ``malloc`` 
 dynamically) with fresh ``mmap`` pages and returns freed memory at the top of the heap to
 the OS above its trim threshold (also 128 KiB). An MO-MPO update makes megabyte-sized
 temporaries (the target critic over B·N = 5120 state-action pairs), so each update then pays
-thousands of page faults: measured on the 2-core dev machine (a VM, where a fault is
+thousands of page faults: measured on a 2-core virtual machine (where a fault is
 expensive), the compiled bf16 target pass takes ~11 ms with glibc's defaults and ~5 ms with
 the settings below (``python benchmarks/update_speed.py --allocator default``).
 """
@@ -44,7 +44,7 @@ def native_bf16(device: th.device | str = "cpu") -> bool:
 
     CUDA: ``torch.cuda.is_bf16_supported()``. CPU: AVX512-BF16 or AMX (Intel Sapphire Rapids and
     later, AMD Zen 4 and later). Elsewhere (AVX2-only x86 CPUs, ARM, MPS) False: there PyTorch emulates
-    bf16, and the bf16 update measured ~10x slower than fp32 on an AVX2-only AMD EPYC (docs/benchmarks.md).
+    bf16, and the bf16 update measured ~10x slower than fp32 on an AVX2-only CPU (docs/benchmarks.md).
     """
     device = th.device(device)
     if device.type == "cuda":

@@ -30,3 +30,12 @@ def test_the_readme_is_a_manual():
     assert len(text.splitlines()) <= 210
     for pattern in (r"\brun \d+", r"\bruns \d+", r"20\d\d-\d\d-\d\d", r"\bsession\b", r"\bVM\b", r"Zen \d", r"EPYC"):
         assert not re.search(pattern, text), pattern
+
+
+def test_the_package_has_no_lab_notes():
+    """Docstrings and comments of the package: no run numbers, sessions or dated readings (docs/log/ holds those)."""
+    sources = [*(ROOT / "mompo_sb3").rglob("*.py"), *(ROOT / "envs").glob("*.py"), *(ROOT / "teachers").glob("*.py")]
+    for path in sources:
+        text = path.read_text()
+        for pattern in (r"\bruns? \d+\b", r"20\d\d-\d\d-\d\d", r"\bsession\b", r"\bVM\b"):
+            assert not re.search(pattern, text), f"{path.relative_to(ROOT)}: {pattern}"

@@ -42,7 +42,7 @@ STAND_THEN_WALK = TeacherSpec(
 #: 0.33x of SAC, with a teacher, 1 thread beside two runs), 20 about twice as much (0.60x).
 HUMANOID_PRESET = "small-budget-sac"
 HUMANOID_AGENT = {"n_action_samples": 8}
-#: Humanoid trials outlast a session (~1,000 s per 50k control steps per 1-thread trial here): each checkpoints
+#: Humanoid trials run for hours (~1,000 s per 50k control steps per 1-thread trial on 2 cores): each checkpoints
 #: at every evaluation, and a killed one resumes from there when run again.
 HUMANOID_SCALES = {
     "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3, checkpoint_every=50_000),
@@ -256,9 +256,9 @@ _add(
         {"env.walk_margin": [1.0, 0.0]},
     )
 )
-#: the small-budget recipe of the humanoid-stand runs (docs/humanoid.md): the preset with lr 3e-4 and n-step 3,
-#: and run 6's exploration settings (stddev bound 2e-4, initial stddev 0.3, action-penalty bound 0.02: no
-#: saturated joints, same return as run 3; docs/results/humanoid-stand/summary.md)
+#: the small-budget recipe of the humanoid-stand probes (docs/humanoid.md): the preset with lr 3e-4 and n-step 3,
+#: and looser exploration settings (stddev bound 2e-4, initial stddev 0.3, action-penalty bound 0.02: no
+#: saturated joints at the same return; docs/results/humanoid-stand/summary.md)
 HUMANOID_RECIPE = {
     "learning_rate": 3e-4,
     "n_steps": 3,
@@ -275,7 +275,7 @@ _add(
         "env steps.",
         settings=(
             Setting("MOMPO small-budget", "mompo/humanoid-stand-v0", preset="small-budget", agent=HUMANOID_RECIPE),
-            # humanoid run 26: SAC's critic, networks, bootstrap and task step inside MOMPO, the same budget
+            # SAC's critic, networks, bootstrap and task step inside MOMPO, the same budget
             Setting("MOMPO small-budget-sac", "mompo/humanoid-stand-v0", preset="small-budget-sac"),
             Setting("SAC (SB3 defaults)", "mompo/humanoid-stand-v0", algo="sac"),
             # SAC at MOMPO's update budget (action repeat 2, one update per 2 agent steps): what fits in 2 hours
