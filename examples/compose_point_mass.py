@@ -34,6 +34,7 @@ import torch as th
 import mompo_envs  # noqa: F401  (registers the tasks)
 import mompo_teachers
 from mompo_sb3 import MOMPO, Teacher, TeacherLoadError, cli
+from mompo_sb3.evaluation import run_episodes
 from mompo_sb3.runtime import FAST_OPTIONS
 
 ENV_ID = "mompo/point_mass-origin-v0"
@@ -79,6 +80,7 @@ def load_line_teacher(name: str, path: Path | None) -> tuple[Path, Teacher]:
     except (FileNotFoundError, TeacherLoadError) as err:
         raise DemoInputError(f"{flag} {path}: {err}") from None
     env = gym.make(ENV_ID)
+    env.close()  # its spaces are all that is needed
     try:
         teacher.check_spaces(env.observation_space, env.action_space, name=f"{flag} {path}")
     except ValueError as err:
@@ -95,22 +97,11 @@ def load_line_teacher(name: str, path: Path | None) -> tuple[Path, Teacher]:
     return Path(path), teacher
 
 
-def rollout(policy, env: gym.Env, seed: int, frames: list | None = None) -> tuple[np.ndarray, float]:
-    """Deterministic trajectory (positions [T, 2]) and final distance to the origin."""
-    obs, _ = env.reset(seed=seed)
-    positions = [obs[:2].copy()]
-    done = False
-    while not done:
-        obs, _, terminated, truncated, _ = env.step(policy(obs))
-        positions.append(obs[:2].copy())
-        if frames is not None and len(positions) % 2 == 0:  # every other control step: 25 frames/s
-            frames.append(env.render())
-        done = terminated or truncated
-    return np.asarray(positions), float(np.linalg.norm(obs[:2]))
-
-
-def model_policy(model):
-    return lambda obs: model.predict(obs, deterministic=True)[0]
+def trajectories(policy, env: gym.Env, starts: list[int]) -> list[tuple[np.ndarray, float]]:
+    """Per start seed, the deterministic episode's positions [T + 1, 2] and its final distance to the origin
+    (``policy``: an SB3 model or a function obs -> action; :func:`mompo_sb3.evaluation.run_episodes`)."""
+    run = run_episodes(policy, env, starts, record=True)
+    return [(np.asarray([o[:2] for o in states]), float(np.linalg.norm(states[-1][:2]))) for states in run.visited]
 
 
 def verdict(distances: np.ndarray, seed_medians: list[float]) -> str:
@@ -138,8 +129,7 @@ def train_seed(args: Args, seed: int, teacher_paths: dict[str, str], start_seeds
     model.save(args.out / f"composed_seed{seed}.zip")
     env = gym.make(ENV_ID)
     rows, paths = [], []
-    for start in start_seeds:
-        path, distance = rollout(model_policy(model), env, start)
+    for start, (path, distance) in zip(start_seeds, trajectories(model, env, start_seeds), strict=True):
         rows.append({"policy": "composed", "seed": seed, "start": start, "final_distance": distance})
         paths.append(path)
     print(f"seed {seed}: trained, median final distance {np.median([r['final_distance'] for r in rows]):.3f} m", flush=True)
@@ -171,18 +161,18 @@ def main(argv: list[str] | None = None) -> int:
     rows = [row for seed_rows, _ in results for row in seed_rows]
     composed = {seed: paths_of_seed for seed, (_, paths_of_seed) in enumerate(results)}
 
-    trajectories = {}
+    teacher_paths = {}
     for name, (_, teacher) in teachers.items():
-        trajectories[name] = []
-        for start in start_seeds:
-            path, distance = rollout(teacher.deterministic_action, env, start)
-            trajectories[name].append(path)
+        teacher_paths[name] = []
+        for start, (path, distance) in zip(start_seeds, trajectories(teacher.deterministic_action, env, start_seeds),
+                                           strict=True):  # fmt: skip
+            teacher_paths[name].append(path)
             rows.append({"policy": f"teacher_{name}", "seed": "", "start": start, "final_distance": distance})
     with open(args.out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=["policy", "seed", "start", "final_distance"])
         writer.writeheader()
         writer.writerows(rows)
-    plot(args, trajectories, composed, env, start_seeds)
+    plot(args, teacher_paths, composed)
     if args.video:
         write_video(args, MOMPO.load(args.out / "composed_seed0.zip", device="cpu"), start_seeds[0])
 
@@ -198,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def plot(args: Args, trajectories: dict, composed: dict, env: gym.Env, start_seeds: list[int]) -> None:
+def plot(args: Args, teacher_paths: dict, composed: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -207,7 +197,7 @@ def plot(args: Args, trajectories: dict, composed: dict, env: gym.Env, start_see
     panels = 2 + args.seeds
     fig, axes = plt.subplots(1, panels, figsize=(3.2 * panels, 3.4), sharex=True, sharey=True)
     titles = ["teacher: x = 0", "teacher: y = 0"] + [f"composed, seed {s}" for s in range(args.seeds)]
-    sets = [trajectories["line_x"], trajectories["line_y"]] + [composed[s] for s in range(args.seeds)]
+    sets = [teacher_paths["line_x"], teacher_paths["line_y"]] + [composed[s] for s in range(args.seeds)]
     for ax, title, paths in zip(axes, titles, sets, strict=True):
         for p in paths:
             ax.plot(p[:, 0], p[:, 1], lw=1.2)
@@ -228,9 +218,9 @@ def plot(args: Args, trajectories: dict, composed: dict, env: gym.Env, start_see
 def write_video(args: Args, model, start: int) -> None:
     import imageio.v2 as imageio
 
-    env = gym.make(ENV_ID, render_mode="rgb_array", width=320, height=240)
-    frames: list[np.ndarray] = []
-    rollout(model_policy(model), env, start, frames)
+    env = gym.wrappers.RenderCollection(gym.make(ENV_ID, render_mode="rgb_array", width=320, height=240))
+    run_episodes(model, env, [start])
+    frames = env.render()[1::2]  # every other control step after the reset frame: 25 frames/s
     imageio.mimwrite(args.out / "composed.mp4", frames, fps=25, macro_block_size=8)
     env.close()
 
