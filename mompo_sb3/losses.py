@@ -270,8 +270,13 @@ def mstep_loss(
     alpha_stddev: th.Tensor,  # [D] or [1], with gradient
     epsilon_mean: float,
     epsilon_stddev: float,
+    reference: tuple[th.Tensor, th.Tensor] | None = None,  # ([B, D], [B, D]) the trust regions' policy
 ) -> MStepResult:
     """Weighted maximum likelihood with decoupled mean/stddev trust regions (docs/algorithm.md, section 4).
+
+    The fit is decoupled around the sampling policy ``(mean_old, stddev_old)``; the trust regions bound
+    the KL from ``reference`` (default: that same policy; ``MOMPO(trust_region_policy="target")`` with
+    online samples passes the target policy, so that the bound holds against a lagged policy).
 
     The fitted distribution is split: pi_mu = N(mu, sigma_old) gets gradient to the mean only,
     pi_sigma = N(mu_old, sigma) to the stddev only. The Lagrangian terms route with
@@ -295,7 +300,8 @@ def mstep_loss(
                         - s0 * (stddev_old.log() + log_norm)).sum(dim=-1)  # fmt: skip
     weighted_stddev_ll = (-0.5 * s2 / stddev.pow(2) - s0 * (stddev.log() + log_norm)).sum(dim=-1)  # [B]
     policy_loss = -(weighted_mean_ll + weighted_stddev_ll).mean()
-    kl_mean, kl_stddev = decoupled_kl(mean_old, stddev_old, mean, stddev)  # [D], [D]
+    ref_mean, ref_stddev = (mean_old, stddev_old) if reference is None else (r.detach() for r in reference)
+    kl_mean, kl_stddev = decoupled_kl(ref_mean, ref_stddev, mean, stddev)  # [D], [D]
     if alpha_mean.numel() == 1:  # one multiplier for all dimensions: constrain the summed KL
         kl_mean_c, kl_stddev_c = kl_mean.sum(0, keepdim=True), kl_stddev.sum(0, keepdim=True)
     else:

@@ -40,6 +40,8 @@ SelfMOMPO = TypeVar("SelfMOMPO", bound="MOMPO")
 
 #: Which policy's samples at s' the critic's target and the E-step evaluate (``MOMPO(bootstrap_policy=...)``).
 BOOTSTRAP_POLICIES = ("target", "online")
+#: Which policy the M-step's trust regions bound the KL from (``MOMPO(trust_region_policy=...)``).
+TRUST_REGION_POLICIES = ("sampling", "target")
 #: What acts during the ``learning_starts`` warm-up (``MOMPO(warmup_actions=...)``).
 WARMUP_ACTIONS = ("uniform", "policy")
 #: ``reward_scale="auto"``: the least mean absolute reward it divides by (so at most 100x), and how often (updates)
@@ -171,7 +173,14 @@ class MOMPO(OffPolicyAlgorithm):
         the critic's target and the E-step evaluate are samples of the target policy, which is also
         the M-step's trust-region reference. ``"online"``: of the current policy (SAC's bootstrap);
         the trust regions are then relative to the current policy and bound nothing across updates,
-        so use it with ``task_fit=False`` (the pathwise step alone), where it gives SAC's update.
+        so use it with ``task_fit=False`` (the pathwise step alone), where it gives SAC's update, or
+        with ``trust_region_policy="target"``.
+    :param trust_region_policy: the policy the M-step's KL trust regions are measured from:
+        ``"sampling"`` (default) the one whose samples the E-step weighs (the target policy, or the current
+        one with ``bootstrap_policy="online"``); ``"target"``: the target policy always. With online
+        samples and Polyak targets (``tau`` < 1, ``target_update_period=1``) each update's E-step moves
+        from the current policy while the bounds hold the policy within ``epsilon_mean`` /
+        ``epsilon_stddev`` of its lagged average (the two are the same with target samples).
     :param warmup_actions: what acts during the ``learning_starts`` warm-up: ``"uniform"`` (default,
         SB3's: uniform random actions) or ``"policy"`` (samples of the current policy, as after the
         warm-up). ``"policy"`` is for a model that continues without its replay buffer: it refills the
@@ -265,6 +274,7 @@ class MOMPO(OffPolicyAlgorithm):
         soft_target: bool = False,
         task_fit: bool = True,
         bootstrap_policy: str = "target",
+        trust_region_policy: str = "sampling",
         warmup_actions: str = "uniform",
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
@@ -326,6 +336,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.soft_target = soft_target
         self.task_fit = task_fit
         self.bootstrap_policy = bootstrap_policy
+        self.trust_region_policy = trust_region_policy
         self.warmup_actions = warmup_actions
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
@@ -420,6 +431,10 @@ class MOMPO(OffPolicyAlgorithm):
                              f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         if self.bootstrap_policy not in BOOTSTRAP_POLICIES:
             raise ValueError(f"bootstrap_policy must be one of {BOOTSTRAP_POLICIES}, got {self.bootstrap_policy!r}")
+        if self.trust_region_policy not in TRUST_REGION_POLICIES:
+            raise ValueError(
+                f"trust_region_policy must be one of {TRUST_REGION_POLICIES}, got {self.trust_region_policy!r}"
+            )
         if self.warmup_actions not in WARMUP_ACTIONS:
             raise ValueError(f"warmup_actions must be one of {WARMUP_ACTIONS}, got {self.warmup_actions!r}")
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
@@ -688,6 +703,7 @@ class MOMPO(OffPolicyAlgorithm):
             soft_target=bool(getattr(self, "soft_target", False)),  # zips saved before the option lack it
             task_fit=bool(getattr(self, "task_fit", True)),  # zips saved before the option lack it
             online_bootstrap=getattr(self, "bootstrap_policy", "target") == "online",  # ditto
+            trust_target=getattr(self, "trust_region_policy", "sampling") == "target",  # ditto
         )
 
     def _reparam_objectives(self) -> tuple[tuple[int, ValueObjective], ...]:
@@ -707,6 +723,7 @@ class MOMPO(OffPolicyAlgorithm):
                 return update.target_distributions(
                     policy, critic_samples, next_observations, rewards, discounts, noise,
                     soft_target=config.soft_target, online_bootstrap=config.online_bootstrap,
+                    trust_target=config.trust_target,
                 )  # fmt: skip
 
             def losses(observations, actions, next_observations, target):

@@ -70,6 +70,9 @@ class UpdateConfig:
     task_fit: bool = True
     #: the N samples at s' are the current policy's (SAC's bootstrap), not the target policy's
     online_bootstrap: bool = False
+    #: the M-step's trust regions bound the KL from the target policy even where the samples are the current
+    #: policy's (``MOMPO(trust_region_policy="target")``; with target samples the two are the same policy)
+    trust_target: bool = False
 
     @property
     def has_learned_bounds(self) -> bool:
@@ -85,6 +88,9 @@ class TargetPass(NamedTuple):
     target_probs: th.Tensor  # [B, R, A] projected n-step target of each critic head ([B, R, 1]: the value, scalar critic)
     q_values: th.Tensor  # [K, N, B] every objective's Q on the samples (the first R from the target critic)
     actions: th.Tensor  # [N, B, D] the samples as actions: ``policy.squash(sampled)`` (the same tensor without tanh)
+    #: the target policy at s' where the trust regions are measured from it and the samples are the current
+    #: policy's (``trust_target`` with ``online_bootstrap``); None: the trust regions' policy is the sampling one
+    reference: tuple[th.Tensor, th.Tensor] | None = None
 
 
 class EStep(NamedTuple):
@@ -123,6 +129,7 @@ def target_distributions(
     noise: th.Tensor,  # [N, B, D] standard normal
     soft_target: bool = False,
     online_bootstrap: bool = False,
+    trust_target: bool = False,
 ) -> TargetPass:
     """The target policy's samples at s', and the target critic's Q on them and projected target.
 
@@ -137,9 +144,11 @@ def target_distributions(
     (the same mean as SAC's per-sample backup; alpha the current one, detached).
 
     ``online_bootstrap`` (``MOMPO(bootstrap_policy="online")``): the samples, and ``mean_old`` and
-    ``stddev_old``, are the current policy's (SAC's bootstrap), not the target policy's.
+    ``stddev_old``, are the current policy's (SAC's bootstrap), not the target policy's; with ``trust_target``
+    the target policy's distribution comes too (``reference``), for the M-step's trust regions.
     """
     mean_old, stddev_old = policy.distribution(next_observations, target=not online_bootstrap)  # [B, D]
+    reference = policy.distribution(next_observations, target=True) if online_bootstrap and trust_target else None
     sampled = mean_old + stddev_old * noise  # [N, B, D]
     actions = policy.squash(sampled)  # [N, B, D]
     features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
@@ -154,7 +163,7 @@ def target_distributions(
         q_reward = q_lowest.permute(2, 0, 1)  # [R, N, B]
         # r + gamma^n * mean_N Q(s', a_i): the squared-error target, [B, R, 1]
         target_probs = (rewards + discounts.unsqueeze(-1) * q_lowest.mean(dim=0)).unsqueeze(-1)
-        return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions)
+        return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions, reference)
     atoms = policy.atoms  # [A]
     probs = th.softmax(logits.float(), dim=-1)  # [N, B, C * R, A]
     probs = probs.view(*probs.shape[:2], n_critics, -1, probs.shape[-1])  # [N, B, C, R, A]
@@ -168,7 +177,7 @@ def target_distributions(
     target_probs = categorical_l2_project(
         bootstrap, rewards, discounts.unsqueeze(-1).expand_as(rewards), atoms, uniform=policy.atom_spacing == "linear"
     )
-    return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions)
+    return TargetPass(sampled, mean_old, stddev_old, target_probs, q_reward, actions, reference)
 
 
 @th.no_grad()
@@ -318,7 +327,7 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
     alpha_mean, alpha_stddev = policy.duals.alphas()
     mstep = mstep_loss(
         target.sampled, e.weights, mean, stddev, target.mean_old, target.stddev_old, alpha_mean, alpha_stddev,
-        config.epsilon_mean, config.epsilon_stddev,
+        config.epsilon_mean, config.epsilon_stddev, target.reference,
     )  # fmt: skip
     zero = th.zeros((), device=critic_loss.device)
     reparam_loss, entropy_coef_loss, log_prob = zero, zero, None
