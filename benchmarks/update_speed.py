@@ -55,7 +55,7 @@ from stable_baselines3 import SAC
 from mompo_sb3 import MOMPO, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor, use_torch_relu
-from mompo_sb3.presets import PRESETS, SAC_UPDATE_KWARGS, on_top
+from mompo_sb3.presets import PRESETS, RETIRED_PRESETS, SAC_UPDATE_KWARGS, on_top
 from mompo_sb3.runtime import SPEED_VARIANTS, native_bf16, tune_allocator
 
 OBS_DIM, ACT_DIM = 67, 21
@@ -164,7 +164,7 @@ def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
 _BF16_CRITICS = {"bf16_critic": True, "bf16_target": True}
 
 #: The small-budget-simba-narrow preset's settings (humanoid run 46's), the base of the variants that change it.
-_NARROW = PRESETS["small-budget-simba-narrow"].kwargs
+_NARROW = RETIRED_PRESETS["small-budget-simba-narrow"][0].kwargs
 
 #: Levers on the small-budget-sac preset: more action samples (8: the humanoid figures'; 20), running observation
 #: normalisation, run 28's SimBa critic (a state encoder of 2 residual LayerNorm blocks, width 256, expansion 4,
@@ -185,21 +185,23 @@ SAC_PRESET_LEVERS = {
     ),
     # humanoid run 39's: the same with the action at the encoder's input (SimBa's critic), fp32: the
     # small-budget-simba preset (its kwargs; the variant keeps its older name)
-    "small-budget-sac-simba-joint": dict(PRESETS["small-budget-simba"].kwargs),
+    "small-budget-sac-simba-joint": dict(RETIRED_PRESETS["small-budget-simba"][0].kwargs),
     # humanoid runs 43-44's: that preset with one critic in place of two (SimBa's SAC without clipped double Q)
-    "small-budget-simba-one-critic": on_top(PRESETS["small-budget-simba"].kwargs, {"policy_kwargs": {"n_critics": 1}}),
+    "small-budget-simba-one-critic": on_top(RETIRED_PRESETS["small-budget-simba"][0].kwargs, {"policy_kwargs": {"n_critics": 1}}),
     # the small-budget-simba-narrow preset (run 46's: small-budget-simba-w128-e4-h128 below, at one update per
     # agent step, which does not change one update's cost)
     "small-budget-simba-narrow": dict(_NARROW),
     # its expansion-2 form (run 59's: small-budget-simba-w128-e2-h128 below at one update per agent step)
-    "small-budget-simba-narrow-e2": dict(PRESETS["small-budget-simba-narrow-e2"].kwargs),
+    "small-budget-simba-narrow-e2": dict(RETIRED_PRESETS["small-budget-simba-narrow-e2"][0].kwargs),
     # that preset with reward_scale="auto" (runs 64 and 70's): the rewards of each batch scaled from the buffer
-    "small-budget-simba-narrow-e2-rscale": dict(PRESETS["small-budget-simba-narrow-e2-rscale"].kwargs),
+    "small-budget-simba-narrow-e2-rscale": dict(RETIRED_PRESETS["small-budget-simba-narrow-e2-rscale"][0].kwargs),
+    # MO-MPO's own step on those networks (the humanoid figures' agent): task E-step, lagged trust regions, N = 8
+    "humanoid-teachers": dict(PRESETS["humanoid-teachers"].kwargs),
     # narrower SimBa critics (the preset's block at width 128, expansion 2 or 4, and a 128 or 256 head): the
     # preset's design at about the matrix-product work of SAC's 256x256 critics
     **{
         f"small-budget-simba-w128-e{expansion}-h{head}": on_top(
-            PRESETS["small-budget-simba"].kwargs,
+            RETIRED_PRESETS["small-budget-simba"][0].kwargs,
             {
                 "policy_kwargs": {
                     "critic_encoder": {"width": 128, "blocks": 1, "expansion": expansion, "action_input": "encoder"},
@@ -218,7 +220,7 @@ SAC_PRESET_LEVERS = {
     # the narrow preset with its critics' passes in bfloat16 (where the CPU has it natively: AVX512-BF16 or AMX)
     "small-budget-simba-narrow-bf16": {**_NARROW, **_BF16_CRITICS},
     "small-budget-simba-narrow-b128-bf16": {**_NARROW, **_BF16_CRITICS, "batch_size": 128},
-    "small-budget-simba-narrow-e2-bf16": {**PRESETS["small-budget-simba-narrow-e2"].kwargs, **_BF16_CRITICS},
+    "small-budget-simba-narrow-e2-bf16": {**RETIRED_PRESETS["small-budget-simba-narrow-e2"][0].kwargs, **_BF16_CRITICS},
 }
 
 

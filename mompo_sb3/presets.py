@@ -1,26 +1,27 @@
-"""Named configurations of MOMPO: the paper's, and the configurations that learn the humanoid on a small budget.
+"""Named configurations of MOMPO: the paper's, and one per job on the humanoid.
 
 ``MOMPO.preset(NAME, "MlpPolicy", "mompo/humanoid-stand-v0")`` builds the agent and its environment in one
 word; any keyword argument passed beside it wins over the preset's (``policy_kwargs`` merges key by key), and
 a suite id is made with the preset's env options (``action_repeat``).
 
-| preset | what it is | for |
+| preset | for | what it is |
 |---|---|---|
-| ``paper`` | MOMPO's defaults: the paper's appendix | the paper's experiments |
-| ``small-budget`` | MO-MPO with the small-budget levers: observation normalisation, a state-encoding residual critic on a fitted symlog support, one update per 2 agent steps, action repeat 2, the fast options | the levers on their own (stays at random level on humanoid-stand) |
-| ``small-budget-sac`` | that budget with SAC's critic, networks, bootstrap and task step inside MOMPO (two scalar ReLU critics, the pathwise soft step alone, learned entropy); teacher objectives keep MO-MPO's E-step and weighted fit | the first configuration to learn humanoid-stand here |
-| ``small-budget-simba`` | ``small-budget-sac`` with observation normalisation and SimBa's critic (one residual LayerNorm block, the action at its input), fp32 | |
-| ``small-budget-simba-narrow`` | SimBa's block at width 128 (expansion 4), one update per agent step | the shipped stand teacher's configuration |
-| ``small-budget-simba-narrow-e2`` | the block at expansion 2: about SB3's SAC's update time | |
-| ``small-budget-simba-narrow-e2-rscale`` | with ``reward_scale="auto"`` (the return in units of the buffer's mean absolute reward) | **learning humanoid-stand from scratch on two CPU cores** |
+| ``paper`` | the paper's experiments | MOMPO's defaults: the paper's appendix |
+| ``humanoid-teachers`` | composing teachers on the humanoid (the humanoid figures' agent) | MO-MPO's own step: every objective, the task's included, through its E-step with its own bound (a pathwise term inside the task's share), trust regions against the Polyak target policy, no entropy term; on ``humanoid-sac``'s networks and budget |
+| ``humanoid-sac`` | learning the humanoid from scratch on two CPU cores | SAC's task step inside MOMPO (two scalar critics on a SimBa-style residual encoder, the pathwise soft step alone, learned entropy, the current policy's samples; rewards scaled by the buffer's mean), teachers through MO-MPO's E-step and weighted fit; action repeat 2, one update per agent step, fp32 |
 
-The SAC-step presets keep fp32 critics: with bf16 critics the humanoid stayed at the reward floor. What
-each lever does and what it was measured to be worth, seed by seed: ``docs/humanoid.md``; the update's cost:
-``docs/benchmarks.md``.
+What each reaches, with its command and interval: RESULTS.md (rows of the humanoid); what each lever does:
+``docs/humanoid.md``; the update's cost: ``docs/benchmarks.md``. The SAC-step presets keep fp32 critics: with
+bf16 critics the humanoid stayed at the reward floor.
+
+Earlier names (``small-budget``, ``small-budget-sac``, ``small-budget-simba*``) are retired: each still builds
+the configuration it named, so that the shipped teachers' recorded training commands reproduce, with a
+``FutureWarning`` (once per name) naming the preset to use instead (:data:`RETIRED_PRESETS`).
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -91,7 +92,7 @@ def on_top(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
     return {**base, **extra, "policy_kwargs": {**base.get("policy_kwargs", {}), **extra.get("policy_kwargs", {})}}
 
 
-PRESETS: dict[str, Preset] = {
+_DEFINITIONS: dict[str, Preset] = {
     "paper": Preset("paper", "The paper's settings (MOMPO's defaults)."),
     "small-budget": Preset(
         "small-budget",
@@ -123,8 +124,9 @@ SIMBA_KWARGS: dict[str, Any] = {
 
 def _add_preset_on(base: str, name: str, description: str, extra: Mapping[str, Any]) -> Preset:
     """Register ``name``: the preset ``base`` with ``extra``'s settings winning (:func:`on_top`), its env options kept."""
-    preset = Preset(name, description, kwargs=on_top(PRESETS[base].kwargs, extra), env_kwargs=PRESETS[base].env_kwargs)
-    PRESETS[name] = preset
+    base_preset = _DEFINITIONS[base]
+    preset = Preset(name, description, kwargs=on_top(base_preset.kwargs, extra), env_kwargs=base_preset.env_kwargs)
+    _DEFINITIONS[name] = preset
     return preset
 
 
@@ -171,8 +173,72 @@ _add_preset_on(
     REWARD_SCALE_KWARGS,
 )
 
+#: MO-MPO's own step on the humanoid, over ``small-budget-simba-narrow-e2-rscale`` (``humanoid-teachers``): the task
+#: objective back in the E-step's weighted fit with its own bound, the pathwise term inside that step (its share set
+#: by the task's temperature), no entropy term, E-step samples of the current policy with the trust regions bounding
+#: the KL from the Polyak target policy, and 8 action samples.
+MOMPO_STEP_KWARGS: dict[str, Any] = {
+    "task_fit": True,
+    "reparam_weight": 1.0,
+    "entropy_coef": None,
+    "soft_target": False,
+    "bootstrap_policy": "online",
+    "trust_region_policy": "target",
+    "epsilon_mean": 0.05,
+    "epsilon_stddev": 1e-3,
+    "n_action_samples": 8,
+}
+_DEFINITIONS["humanoid-sac"] = Preset(
+    "humanoid-sac",
+    "Learning the humanoid from scratch: SAC's task step inside MOMPO (two scalar critics on a SimBa-style residual "
+    "encoder of width 128, the pathwise soft step, learned entropy, the current policy's samples, rewards scaled by "
+    "the buffer's mean absolute reward), teachers through MO-MPO's E-step; action repeat 2, one update per agent step.",
+    kwargs=_DEFINITIONS["small-budget-simba-narrow-e2-rscale"].kwargs,
+    env_kwargs=_DEFINITIONS["small-budget-simba-narrow-e2-rscale"].env_kwargs,
+)
+_add_preset_on(
+    "humanoid-sac",
+    "humanoid-teachers",
+    "MO-MPO composing teachers on the humanoid: every objective (the task's included) through its own E-step and "
+    "bound, the M-step's trust regions against the Polyak target policy, a pathwise task term inside the step, "
+    "on humanoid-sac's networks, critic and budget.",
+    MOMPO_STEP_KWARGS,
+)
+
+#: The presets to choose from.
+PRESETS: dict[str, Preset] = {name: _DEFINITIONS[name] for name in ("paper", "humanoid-teachers", "humanoid-sac")}
+#: Retired names -> (the configuration each named, the preset to use instead). ``small-budget-simba-narrow-e2-rscale``
+#: is ``humanoid-sac`` itself; the others trained the shipped teachers or are steps of the search that led to it
+#: (docs/humanoid.md).
+RETIRED_PRESETS: dict[str, tuple[Preset, str]] = {
+    "small-budget": (_DEFINITIONS["small-budget"], "humanoid-teachers"),
+    **{
+        name: (_DEFINITIONS[name], "humanoid-sac")
+        for name in (
+            "small-budget-sac",
+            "small-budget-simba",
+            "small-budget-simba-narrow",
+            "small-budget-simba-narrow-e2",
+            "small-budget-simba-narrow-e2-rscale",
+        )
+    },
+}
+_WARNED: set[str] = set()
+
 
 def get_preset(name: str) -> Preset:
+    """The preset of that name; a retired name warns once (``FutureWarning``) and gives the configuration it named."""
+    if isinstance(name, str) and name in RETIRED_PRESETS:
+        preset, instead = RETIRED_PRESETS[name]
+        if name not in _WARNED:
+            _WARNED.add(name)
+            same = preset.kwargs == PRESETS[instead].kwargs and preset.env_kwargs == PRESETS[instead].env_kwargs
+            warnings.warn(
+                f"MOMPO preset {name!r} is retired: it is {instead!r} under its old name" if same else
+                f"MOMPO preset {name!r} is retired (kept to reproduce the runs that used it); use {instead!r}",
+                FutureWarning, stacklevel=3,
+            )  # fmt: skip
+        return preset
     if not isinstance(name, str) or name not in PRESETS:
         raise ValueError(f"unknown MOMPO preset {name!r}; known presets: {sorted(PRESETS)}")
     return PRESETS[name]
@@ -235,6 +301,7 @@ def suite_action_repeat(env: Any) -> int | None:
 
 __all__ = [
     "PRESETS",
+    "MOMPO_STEP_KWARGS",
     "SAC_UPDATE_KWARGS",
     "SIMBA_KWARGS",
     "Preset",

@@ -71,10 +71,10 @@ def test_update_speed_one_critic_variant_is_the_simba_preset_with_one_critic():
     """``small-budget-simba-one-critic`` (humanoid runs 43-44's update) differs from the preset in ``n_critics`` alone."""
     import update_speed
 
-    from mompo_sb3.presets import PRESETS
+    from mompo_sb3.presets import RETIRED_PRESETS
 
     variant = update_speed.SAC_PRESET_LEVERS["small-budget-simba-one-critic"]
-    preset = PRESETS["small-budget-simba"].kwargs
+    preset = RETIRED_PRESETS["small-budget-simba"][0].kwargs
     assert variant["policy_kwargs"] == {**preset["policy_kwargs"], "n_critics": 1}
     assert preset["policy_kwargs"]["n_critics"] == 2
     assert {k: v for k, v in variant.items() if k != "policy_kwargs"} == {
@@ -149,10 +149,10 @@ def test_update_speed_narrow_preset_variant_is_the_preset(name, older_name):
     update's cost does not see."""
     import update_speed
 
-    from mompo_sb3.presets import PRESETS
+    from mompo_sb3.presets import RETIRED_PRESETS
 
     variant = update_speed.SAC_PRESET_LEVERS[name]
-    assert variant == dict(PRESETS[name].kwargs)
+    assert variant == dict(RETIRED_PRESETS[name][0].kwargs)
     older = update_speed.SAC_PRESET_LEVERS[older_name]
     assert {k: v for k, v in variant.items() if k != "train_freq"} == {k: v for k, v in older.items() if k != "train_freq"}
     assert (variant["train_freq"], older["train_freq"]) == (1, 2)

@@ -78,13 +78,15 @@ def test_every_figure_expands_and_validates():
         "two line teachers, off-axis stddev x10",
     }
     assert len(speedup) == 40  # >= 10 seeds per setting
-    stand = expand(get_figure("humanoid-stand-stand-teacher"), "paper", seeds=1)
-    # no teacher: 4 sparsity panels; stand teacher: 4 panels x 3 bounds
-    assert len(stand) == 4 + 12
-    sparse = [
-        t for t in stand if t.grid_values.get("env.stand_margin") == 0.0 and t.grid_values.get("env.upright_margin") == 0.0
-    ]
-    assert all(t.setting.env_kwargs["stand_margin"] == 0.0 for t in sparse)
+    stand = expand(get_figure("humanoid-stand-stand-teacher"), "small")
+    # two sparsity panels: no teacher (3 seeds), the stand teacher at 3 bounds (3 seeds), the hybrid at 0.1 (1 seed)
+    assert len(stand) == 2 * 3 + 2 * 3 * 3 + 2
+    sparse = [t for t in stand if t.setting.env_kwargs.get("stand_margin") == 0.0]
+    assert len(sparse) == len(stand) // 2
+    assert all(t.setting.env_kwargs["upright_margin"] == 0.0 for t in sparse)
+    hybrid = [t for t in stand if t.setting.preset != "humanoid-teachers"]
+    assert len(hybrid) == 2 and all(t.seed == 0 and t.setting.teacher_epsilon == 0.1 for t in hybrid)
+    assert all("teacher_epsilon" not in t.grid_values for t in hybrid)
     # --setting: a subset of the figure's settings, the same trials as in the whole figure
     only = expand(get_figure("point_mass-teachers-speedup"), "small", settings=["SAC", "no teachers"])
     assert {t.variant for t in only} == {"SAC", "no teachers"} and len(only) == 20
@@ -104,8 +106,10 @@ def test_config_errors_before_anything_is_written(tmp_path):
         prepare("point_mass-composition", budget={"steps": 0}, out=tmp_path)
     figure = get_figure("point_mass-composition")
     bad_key = dataclasses.replace(figure, grid={"sparsity": [0.0]})
-    with pytest.raises(ConfigError, match="unknown grid key 'sparsity'; allowed: epsilon_task, teacher_epsilon, env.NAME"):
+    with pytest.raises(ConfigError, match="unknown grid key 'sparsity'; allowed: epsilon_task, teacher_epsilon, env, env.NAME"):
         expand(bad_key, "small")
+    with pytest.raises(ConfigError, match="grid key 'env': each value must map env keywords to values, got 0.35"):
+        expand(dataclasses.replace(figure, grid={"env": [0.35]}), "small")
     setting = figure.settings[0]
     cases = {
         "has no keyword\\(s\\) \\['margin'\\]": dataclasses.replace(setting, env_kwargs={"margin": 0.1}),

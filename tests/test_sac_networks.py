@@ -15,7 +15,7 @@ from torch import nn
 
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic, ReLU
-from mompo_sb3.presets import PRESETS, build_preset_kwargs
+from mompo_sb3.presets import PRESETS, RETIRED_PRESETS, build_preset_kwargs
 from mompo_sb3.runtime import native_bf16
 from mompo_sb3.teachers import TeacherLoadError
 from mompo_teachers.train import evaluate
@@ -197,7 +197,7 @@ def test_small_budget_sac_preset_is_run_26s_command():
     preset, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, {})
     unused = {"v_min", "v_max"}
     assert {k: v for k, v in recorded.items() if k not in unused} == preset
-    assert PRESETS["small-budget-sac"].env_kwargs == PRESETS["small-budget"].env_kwargs == {"action_repeat": 2}
+    assert RETIRED_PRESETS["small-budget-sac"][0].env_kwargs == RETIRED_PRESETS["small-budget"][0].env_kwargs == {"action_repeat": 2}
 
 
 def _teacher_command(task: str) -> tuple[str, dict]:
@@ -223,7 +223,7 @@ def test_small_budget_simba_preset_is_runs_39_to_42s_command(source):
     recorded, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, overrides)
     preset, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, {})
     assert recorded == preset
-    assert PRESETS["small-budget-simba"].env_kwargs == {"action_repeat": 2}
+    assert RETIRED_PRESETS["small-budget-simba"][0].env_kwargs == {"action_repeat": 2}
 
 
 @pytest.mark.docs
@@ -241,7 +241,7 @@ def test_small_budget_simba_narrow_preset_is_the_stand_teacher_s_command(source)
     recorded, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, overrides)
     preset, _ = build_preset_kwargs("small-budget-simba-narrow", "Pendulum-v1", None, {})
     assert recorded == preset
-    assert PRESETS["small-budget-simba-narrow"].env_kwargs == {"action_repeat": 2}
+    assert RETIRED_PRESETS["small-budget-simba-narrow"][0].env_kwargs == {"action_repeat": 2}
 
 
 @pytest.mark.docs
@@ -253,7 +253,7 @@ def test_small_budget_simba_narrow_e2_preset_is_run_59s_command():
     recorded, _ = build_preset_kwargs("small-budget-simba-narrow", "Pendulum-v1", None, overrides)
     preset, _ = build_preset_kwargs("small-budget-simba-narrow-e2", "Pendulum-v1", None, {})
     assert recorded == preset
-    assert PRESETS["small-budget-simba-narrow-e2"].env_kwargs == {"action_repeat": 2}
+    assert RETIRED_PRESETS["small-budget-simba-narrow-e2"][0].env_kwargs == {"action_repeat": 2}
     model = MOMPO.preset("small-budget-simba-narrow-e2", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
     members = list(model.policy.critic.members)
     assert len(members) == 2
@@ -274,7 +274,7 @@ def test_small_budget_simba_narrow_e2_rscale_preset_is_runs_64_and_70s_command(s
     recorded, _ = build_preset_kwargs("small-budget-simba-narrow-e2", "Pendulum-v1", None, overrides)
     preset, _ = build_preset_kwargs("small-budget-simba-narrow-e2-rscale", "Pendulum-v1", None, {})
     assert recorded == preset
-    assert PRESETS["small-budget-simba-narrow-e2-rscale"].env_kwargs == {"action_repeat": 2}
+    assert RETIRED_PRESETS["small-budget-simba-narrow-e2-rscale"][0].env_kwargs == {"action_repeat": 2}
     model = MOMPO.preset("small-budget-simba-narrow-e2-rscale", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
     assert model.reward_scale == "auto" and model.policy.critic_type == "scalar"
     e2 = MOMPO.preset("small-budget-simba-narrow-e2", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)

@@ -293,10 +293,31 @@ def test_action_repeat_default_keeps_parity_attributes():
 
 # ------------------------------------------------------------------ presets
 def test_unknown_preset_is_named():
-    with pytest.raises(ValueError, match=r"unknown MOMPO preset 'fast-humanoid'.*small-budget"):
+    with pytest.raises(ValueError, match=r"unknown MOMPO preset 'fast-humanoid'.*humanoid-sac"):
         MOMPO.preset("fast-humanoid", "MlpPolicy", "Pendulum-v1")
     with pytest.raises(ValueError, match="unknown MOMPO preset"):
         get_preset(None)
+
+
+def test_at_most_four_presets_each_documented_and_retired_names_warn_once(recwarn):
+    """The presets to choose from are few, each with its description; a retired name still builds what it named
+    (the shipped teachers' commands reproduce), warning once with the preset to use instead."""
+    from mompo_sb3 import presets
+
+    assert set(PRESETS) == {"paper", "humanoid-teachers", "humanoid-sac"} and len(PRESETS) <= 4
+    assert all(p.description and p.name == name for name, p in PRESETS.items())
+    for name in PRESETS:
+        assert f"``{name}``" in presets.__doc__
+    presets._WARNED.clear()
+    with pytest.warns(FutureWarning, match="'small-budget-simba-narrow-e2-rscale' is retired: it is 'humanoid-sac'"):
+        same = get_preset("small-budget-simba-narrow-e2-rscale")
+    assert same.kwargs == PRESETS["humanoid-sac"].kwargs
+    with pytest.warns(FutureWarning, match="'small-budget-sac' is retired .*; use 'humanoid-sac'"):
+        old = get_preset("small-budget-sac")
+    assert old.kwargs != PRESETS["humanoid-sac"].kwargs  # the old configuration, not the replacement's
+    recwarn.clear()
+    get_preset("small-budget-sac")  # once per name
+    assert not [w for w in recwarn if issubclass(w.category, FutureWarning)]
 
 
 def test_small_budget_preset_builds_its_env_and_fits_the_support():

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from mompo_sb3.experiments.config import Trial, slug
+from mompo_sb3.experiments.config import Trial, grid_label, slug
 from mompo_sb3.experiments.trial import read_result
 
 IQM_MIN_SEEDS = 10
@@ -134,6 +134,12 @@ def analyse(root: Path, trials: Sequence[Trial] | None = None, title: str = "") 
     figures = []
     if rows:
         figures += plot_curves(root, rows, metrics, title or trials[0].figure)
+        panels = panels_of(trials)
+        if len(set(panels.values())) > 1 and "return_mean" in metrics:  # one curve PNG per panel too
+            for panel in dict.fromkeys(panels.values()):
+                in_panel = [r for r in rows if panels.get(r["variant"]) == panel]
+                figures += plot_curves(root, in_panel, ["return_mean"], f"{title or trials[0].figure} [{panel}]",
+                                       suffix=f"_{slug(panel)}")  # fmt: skip
     if any("final_distance" in t.measures for t in trials):
         figures += plot_trajectories(root, trials)
     return {"rows": rows, "trials": status_rows, "figures": figures}
@@ -149,8 +155,17 @@ def _pyplot():
     return plt
 
 
-def plot_curves(root: Path, rows: list[dict], metrics: Sequence[str], title: str) -> list[Path]:
-    """One PNG per metric: mean and 95% CI per variant, against env steps and against wall clock."""
+def panels_of(trials: Sequence[Trial]) -> dict[str, str]:
+    """{variant: its panel}: the grid values other than ``teacher_epsilon`` (the paper's colours within a panel)."""
+    return {
+        t.variant: ",".join(grid_label(k, v) for k, v in t.grid_values.items() if k != "teacher_epsilon") or "all"
+        for t in trials
+    }
+
+
+def plot_curves(root: Path, rows: list[dict], metrics: Sequence[str], title: str, suffix: str = "") -> list[Path]:
+    """One PNG per metric (``METRIC{suffix}.png``): mean and 95% CI per variant, against env steps and against wall
+    clock."""
     plt = _pyplot()
 
     written = []
@@ -177,7 +192,7 @@ def plot_curves(root: Path, rows: list[dict], metrics: Sequence[str], title: str
         axes[0].legend(fontsize=7)
         fig.suptitle(f"{title}: {metric}, mean and 95% bootstrap CI over seeds", fontsize=10)
         fig.tight_layout()
-        path = root / f"{metric}.png"
+        path = root / f"{metric}{suffix}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)

@@ -14,6 +14,7 @@ Grid keys:
 | ``epsilon_task`` | the task reward's KL bound (MOMPO's ``epsilon``) |
 | ``teacher_epsilon`` | every teacher's bound (a float, or ``"learned"``); settings without teachers are not expanded over it |
 | ``env.NAME`` | the env keyword ``NAME`` (e.g. ``env.stand_margin``: the reward sparsity knobs) |
+| ``env`` | several env keywords at once, each value a mapping (e.g. a panel's sparsity: ``{"stand_margin": 0, "upright_margin": 0}``) |
 | ``agent.NAME`` | the agent keyword ``NAME`` (e.g. ``agent.n_steps``) |
 """
 
@@ -31,7 +32,7 @@ from mompo_sb3.experiments.errors import ConfigError
 from mompo_sb3.experiments.teachers import build_teacher
 
 ALGOS = ("mompo", "sac")
-GRID_KEYS = ("epsilon_task", "teacher_epsilon", "env.NAME", "agent.NAME")
+GRID_KEYS = ("epsilon_task", "teacher_epsilon", "env", "env.NAME", "agent.NAME")
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,10 @@ class Setting:
     :param agent: keyword arguments of the agent (over the preset's).
     :param epsilon_task: the task reward's KL bound (MOMPO only).
     :param teacher_epsilon: the teachers' bound(s): a float, one per teacher, or ``"learned"``.
+    :param seeds: at most this many of the scale's seeds (``None``: all of them), for a reference row that one
+        seed shows well enough.
+    :param grid_keys: the figure's grid keys this setting is expanded over (``None``: all); the others keep the
+        setting's own values (a reference row at one bound).
     """
 
     label: str
@@ -86,6 +91,8 @@ class Setting:
     epsilon_task: float = 0.1
     teachers: tuple[TeacherSpec, ...] = ()
     teacher_epsilon: float | tuple[float, ...] | str = 0.1
+    seeds: int | None = None
+    grid_keys: tuple[str, ...] | None = None
 
 
 BUDGET_KEYS = ("steps", "eval_every", "eval_episodes", "seeds", "checkpoint_every")
@@ -155,6 +162,8 @@ class Trial:
         )
         eps = s["teacher_epsilon"]
         s.update(teachers=teachers, teacher_epsilon=tuple(eps) if isinstance(eps, list) else eps)
+        if s.get("grid_keys") is not None:
+            s["grid_keys"] = tuple(s["grid_keys"])
         return cls(
             figure=data["figure"],
             scale=data["scale"],
@@ -165,6 +174,13 @@ class Trial:
             budget=Budget(**data["budget"]),
             measures=tuple(data["measures"]),
         )
+
+
+def grid_label(key: str, value: Any) -> str:
+    """A grid value in a variant's name: ``key=value``, or for a mapping (``env``) ``name=value,...``."""
+    if isinstance(value, Mapping):
+        return ",".join(f"{k}={v}" for k, v in value.items())
+    return f"{key}={value}"
 
 
 def slug(text: str) -> str:
@@ -178,6 +194,12 @@ def apply_grid_value(setting: Setting, key: str, value: Any) -> Setting:
         return dataclasses.replace(setting, epsilon_task=float(value))
     if key == "teacher_epsilon":
         return dataclasses.replace(setting, teacher_epsilon=value)
+    if key == "env":
+        if value is None:  # the key's form only
+            return setting
+        if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
+            raise ConfigError(f"grid key 'env': each value must map env keywords to values, got {value!r}")
+        return dataclasses.replace(setting, env_kwargs={**setting.env_kwargs, **value})
     if key.startswith("env.") and len(key) > 4:
         return dataclasses.replace(setting, env_kwargs={**setting.env_kwargs, key[4:]: value})
     if key.startswith("agent.") and len(key) > 6:
@@ -235,16 +257,17 @@ def expand(
     for setting in chosen:
         keys = [k for k in the_grid if not (k == "teacher_epsilon" and not setting.teachers)]
         keys = [k for k in keys if not (k == "epsilon_task" and setting.algo == "sac")]
+        keys = [k for k in keys if setting.grid_keys is None or k in setting.grid_keys]
         for values in itertools.product(*(the_grid[k] for k in keys)):
             expanded = setting
             for key, value in zip(keys, values, strict=True):
                 expanded = apply_grid_value(expanded, key, value)
             grid_values = dict(zip(keys, values, strict=True))
-            variant = "|".join([setting.label, *(f"{k}={v}" for k, v in grid_values.items())])
+            variant = "|".join([setting.label, *(grid_label(k, v) for k, v in grid_values.items())])
             if variant in variants:
                 raise ConfigError(f"figure {figure.name!r}: two settings expand to the same variant {variant!r}")
             variants.add(variant)
-            for seed in range(budget_.seeds):
+            for seed in range(budget_.seeds if setting.seeds is None else min(setting.seeds, budget_.seeds)):
                 trials.append(Trial(figure.name, scale, expanded, variant, grid_values, seed, budget_, figure.measures))
     # seed-major: every setting's seed 0, then seed 1, ...: a sweep stopped early is balanced across settings
     return sorted(trials, key=lambda t: t.seed)
@@ -287,7 +310,7 @@ def validate(trials: Sequence[Trial], check_teachers: bool = True) -> None:
     Raises :class:`ConfigError` naming the value and what is allowed.
     """
     from mompo_sb3.mompo import MOMPO
-    from mompo_sb3.presets import PRESETS
+    from mompo_sb3.presets import PRESETS, RETIRED_PRESETS
 
     seen: set[str] = set()
     for trial in trials:
@@ -303,7 +326,7 @@ def validate(trials: Sequence[Trial], check_teachers: bool = True) -> None:
             raise ConfigError(
                 f"setting {s.label!r}: env {s.env_id!r} has no keyword(s) {unknown}; it takes {sorted(env_names)}"
             )
-        if s.preset is not None and s.preset not in PRESETS:
+        if s.preset is not None and s.preset not in PRESETS and s.preset not in RETIRED_PRESETS:
             raise ConfigError(f"setting {s.label!r}: unknown preset {s.preset!r}; known: {sorted(PRESETS)}")
         if s.algo == "sac":
             from stable_baselines3 import SAC

@@ -2,8 +2,9 @@
 
 Two scales each: ``small`` runs on a 2-core machine (the budgets RESULTS.md reports), ``paper``
 is the paper's protocol (10 seeds, longer budgets) for a cluster (``--address``). The humanoid
-figures use the ``small-budget-sac`` preset (docs/humanoid.md), with 8 action samples for the teachers' E-step
-(:data:`HUMANOID_AGENT`), and the shipped humanoid teachers.
+figures use the ``humanoid-teachers`` preset (MO-MPO's own step: every objective through its E-step and bound,
+trust regions against the target policy; docs/humanoid.md) and the shipped humanoid teachers; the stand figure
+adds one reference row of the SAC-step preset with the teacher, labelled as such.
 """
 
 from __future__ import annotations
@@ -35,20 +36,24 @@ STAND_THEN_WALK = TeacherSpec(
     "stand_walk",
     switch=Switch(feature_index=21, threshold=1.0, below="humanoid-stand", above="humanoid-walk-upright-terminating"),
 )
-#: The humanoid figures' agent: the ``small-budget-sac`` preset (the one that learns humanoid-stand and trained both
-#: shipped humanoid teachers) with 8 samples of the policy per state in place of its 2, so that the teachers' E-step
-#: weighs more than 2 actions (and learned bounds may reach 1 < log 8); the settings without teachers take the same,
-#: so that each figure compares one update. 8 samples cost about what 2 do here (update_speed.py: 0.36x against
-#: 0.33x of SAC, with a teacher, 1 thread beside two runs), 20 about twice as much (0.60x).
-HUMANOID_PRESET = "small-budget-sac"
-HUMANOID_AGENT = {"n_action_samples": 8}
+#: The humanoid figures' agent: MO-MPO's own step (every objective, the task's included, through its E-step with
+#: its own bound; the M-step's trust regions against the Polyak target policy) on the networks that learn the
+#: humanoid here; 8 samples of the policy per state.
+HUMANOID_PRESET = "humanoid-teachers"
+HUMANOID_AGENT: dict = {}
+#: The reference of the stand figure: the SAC-step preset (the task's step SAC's, the teacher's MO-MPO's weighted fit),
+#: with the humanoid agent's 8 samples.
+HYBRID_PRESET = "humanoid-sac"
 #: Humanoid trials run for hours (~1,000 s per 50k control steps per 1-thread trial on 2 cores): each checkpoints
 #: at every evaluation, and a killed one resumes from there when run again.
 HUMANOID_SCALES = {
-    "small": Budget(steps=1_000_000, eval_every=50_000, eval_episodes=10, seeds=3, checkpoint_every=50_000),
+    "small": Budget(steps=300_000, eval_every=25_000, eval_episodes=10, seeds=3, checkpoint_every=25_000),
     "paper": Budget(steps=5_000_000, eval_every=100_000, eval_episodes=10, seeds=10, checkpoint_every=100_000),
 }
-SPARSITY = {"env.stand_margin": [0.35, 0.0], "env.upright_margin": [1.9, 0.0]}
+#: the stand-based figures' two panels: dm_control's dense reward, and the sparse one (no margins: 0 until standing)
+DENSE = {"stand_margin": 0.35, "upright_margin": 1.9}
+SPARSE = {"stand_margin": 0.0, "upright_margin": 0.0}
+SPARSITY = {"env": [DENSE, SPARSE]}
 
 
 def _humanoid(label: str, env_id: str, **kwargs) -> Setting:
@@ -205,16 +210,21 @@ _add(
 )
 
 
-def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: TeacherSpec, label: str, grid: dict) -> Figure:
-    """A humanoid figure of the paper's usual shape: no teacher against one teacher, over a grid of bounds and sparsity."""
+def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: TeacherSpec, label: str, grid: dict,
+                     reference: bool = False) -> Figure:  # fmt: skip
+    """A humanoid figure of the paper's usual shape: no teacher against one teacher, over a grid of bounds and sparsity;
+    with ``reference`` also the SAC-step preset with the teacher at 0.1 (one seed), labelled as the hybrid."""
+    settings = (_humanoid("no teacher", env_id), _humanoid(label, env_id, teachers=(teacher,)))
+    if reference:
+        hybrid = Setting(f"hybrid (SAC task step), {label} 0.1", env_id, preset=HYBRID_PRESET,
+                         agent={"n_action_samples": 8}, teachers=(teacher,), teacher_epsilon=0.1, seeds=1,
+                         grid_keys=tuple(k for k in grid if k != "teacher_epsilon"))  # fmt: skip
+        settings = (*settings, hybrid)
     return Figure(
         name=name,
         title=title,
         paper=paper,
-        settings=(
-            _humanoid("no teacher", env_id),
-            _humanoid(label, env_id, teachers=(teacher,)),
-        ),
+        settings=settings,
         grid={**grid, "teacher_epsilon": [0.01, 0.1, 1.0]},
         scales=HUMANOID_SCALES,
     )
@@ -230,6 +240,7 @@ _add(
         STAND,
         "stand teacher",
         SPARSITY,
+        reference=True,
     )
 )
 _add(
