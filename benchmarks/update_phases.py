@@ -30,21 +30,22 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import update_speed  # noqa: E402  (its env, buffer filling and variants)
 
 from mompo_sb3 import MOMPO, cli  # noqa: E402
-from mompo_sb3.presets import SAC_UPDATE_KWARGS  # noqa: E402
+from mompo_sb3.presets import PRESETS  # noqa: E402
 from mompo_sb3.runtime import tune_allocator  # noqa: E402
 
+#: the presets' updates, and the finished investigations' (as update_speed.py builds them: over "small-budget")
 VARIANTS = {
-    "small-budget-sac": SAC_UPDATE_KWARGS,
-    "sac-networks": update_speed.SAC_NETWORKS,
+    "humanoid-teachers": dict(PRESETS["humanoid-teachers"].kwargs),
+    "humanoid-sac": dict(PRESETS["humanoid-sac"].kwargs),
     "small-budget": {},
-    **update_speed.SAC_PRESET_LEVERS,
+    **update_speed.run_variants(),
 }
 PHASES = ("sample", "target pass", "losses forward", "backward", "clip", "optimizer steps", "target update")
 
 
 @dataclasses.dataclass
 class Args:
-    variant: str = dataclasses.field(default="small-budget-sac", metadata={"choices": sorted(VARIANTS)})
+    variant: str = dataclasses.field(default="humanoid-sac", metadata={"choices": sorted(VARIANTS)})
     threads: int = 2
     updates: int = dataclasses.field(default=30, metadata={"help": "updates per round"})
     rounds: int = 6

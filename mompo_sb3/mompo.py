@@ -130,13 +130,8 @@ class MOMPO(OffPolicyAlgorithm):
     :param reparam_weight: beta >= 0. With beta > 0 the M-step also takes beta times the pathwise
         (reparameterised, SAC-style) estimate of the task objective's own M-step gradient,
         ``-E_eps[Q_task(s', mu + sigma eps)] / eta_task`` through the online critic's action
-        gradient (:func:`mompo_sb3.update.reparam_task_loss`); the KL trust regions still bound
+        gradient (:func:`mompo_sb3.update.pathwise_step`); the KL trust regions still bound
         the step. 0 (default): the paper's MO-MPO. Needs the task objective (``epsilon`` set).
-    :param reparam_value_objectives: with ``reparam_weight`` > 0, the value objectives whose Q is a
-        differentiable function of the action (``ValueObjective.pathwise``: the action penalty; not
-        teachers) take the same pathwise step, ``Q_k / eta_k`` on the same sample, so that the
-        pathwise task step cannot push the policy's mean past the action bounds unopposed.
-        Default False (the task alone).
     :param entropy_coef: ``None`` (default, the paper's): no entropy term. With ``reparam_weight`` > 0,
         the pathwise step maximises SAC's soft value ``Q_task - alpha log pi(a|s')`` instead of
         ``Q_task`` (``log pi`` of the squashed action with ``squash_actions``): a float alpha >= 0
@@ -267,7 +262,6 @@ class MOMPO(OffPolicyAlgorithm):
         epsilon_mean: float = 5e-3,
         epsilon_stddev: float = 5e-6,
         reparam_weight: float = 0.0,
-        reparam_value_objectives: bool = False,
         entropy_coef: float | str | None = None,
         target_entropy: float | str = "auto",
         reward_scale: float | str | None = None,
@@ -328,7 +322,6 @@ class MOMPO(OffPolicyAlgorithm):
         self.n_action_samples = int(n_action_samples)
         self.epsilon_mean, self.epsilon_stddev = float(epsilon_mean), float(epsilon_stddev)
         self.reparam_weight = float(reparam_weight)
-        self.reparam_value_objectives = bool(reparam_value_objectives)
         self.entropy_coef = entropy_coef
         self.target_entropy = target_entropy
         self.reward_scale = reward_scale
@@ -402,9 +395,6 @@ class MOMPO(OffPolicyAlgorithm):
         if self.reparam_weight > 0 and not (self.objectives and self.objectives[0].name == "task"):
             raise ValueError(f"reparam_weight={self.reparam_weight!r} needs the task objective (epsilon set), "
                              f"got objectives {[o.name for o in self.objectives]}")  # fmt: skip
-        if self.reparam_value_objectives and self.reparam_weight == 0:
-            raise ValueError("reparam_value_objectives=True has no effect without reparam_weight > 0 "
-                             f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         entropy_init = self._entropy_setting()[0]  # raises on a bad entropy_coef / target_entropy
         scale = self.reward_scale
         if scale == "auto":
@@ -432,9 +422,7 @@ class MOMPO(OffPolicyAlgorithm):
         if self.bootstrap_policy not in BOOTSTRAP_POLICIES:
             raise ValueError(f"bootstrap_policy must be one of {BOOTSTRAP_POLICIES}, got {self.bootstrap_policy!r}")
         if self.trust_region_policy not in TRUST_REGION_POLICIES:
-            raise ValueError(
-                f"trust_region_policy must be one of {TRUST_REGION_POLICIES}, got {self.trust_region_policy!r}"
-            )
+            raise ValueError(f"trust_region_policy must be one of {TRUST_REGION_POLICIES}, got {self.trust_region_policy!r}")
         if self.warmup_actions not in WARMUP_ACTIONS:
             raise ValueError(f"warmup_actions must be one of {WARMUP_ACTIONS}, got {self.warmup_actions!r}")
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
@@ -696,7 +684,6 @@ class MOMPO(OffPolicyAlgorithm):
             bf16_critic=self.bf16_critic,
             device_type=device.type,
             reparam_weight=getattr(self, "reparam_weight", 0.0),  # zips saved before the option lack it
-            reparam_objectives=self._reparam_objectives(),
             entropy_bonus=entropy[0] is not None,
             learn_entropy_coef=entropy[1],
             target_entropy=entropy[2],
@@ -705,12 +692,6 @@ class MOMPO(OffPolicyAlgorithm):
             online_bootstrap=getattr(self, "bootstrap_policy", "target") == "online",  # ditto
             trust_target=getattr(self, "trust_region_policy", "sampling") == "target",  # ditto
         )
-
-    def _reparam_objectives(self) -> tuple[tuple[int, ValueObjective], ...]:
-        """(index, objective) of the value objectives taking the pathwise step (``reparam_value_objectives``)."""
-        if not getattr(self, "reparam_value_objectives", False):  # zips saved before the option lack it
-            return ()
-        return tuple((k, o) for k, o in enumerate(self.objectives) if isinstance(o, ValueObjective) and o.pathwise)
 
     def _update_functions(self) -> UpdateFunctions:
         """The update's functions, built once at the first update (so after any load or change of the

@@ -72,12 +72,7 @@ class ValueObjective(Objective):
     Subclasses implement :meth:`q_values`. Actions are in the policy's normalised units
     ([-1, 1] maps to the action space bounds). A value objective must vary with the action:
     a per-state constant gives uniform weights and has no effect.
-
-    ``pathwise = True`` declares :meth:`q_values` a differentiable function of the actions, so that
-    ``MOMPO(reparam_weight=..., reparam_value_objectives=True)`` may take its pathwise step too.
     """
-
-    pathwise: ClassVar[bool] = False
 
     def q_values(self, observations: th.Tensor | dict[str, th.Tensor], actions: th.Tensor) -> th.Tensor:
         """observations [B, ...] (preprocessed), actions [N, B, D] -> Q [N, B]."""
@@ -101,8 +96,6 @@ class ActionPenalty(ValueObjective):
 
     name: str = "action_penalty"
     epsilon: float = 1e-3
-
-    pathwise: ClassVar[bool] = True
 
     def q_values(self, observations, actions: th.Tensor) -> th.Tensor:
         return -th.linalg.vector_norm(actions - actions.clamp(-1.0, 1.0), dim=-1)  # [N, B]

@@ -82,19 +82,6 @@ class ReLU(nn.ReLU):
         return relu(input)
 
 
-def use_torch_relu(module: nn.Module) -> int:
-    """Replace every :class:`ReLU` inside ``module`` by ``torch.nn.ReLU`` (the same values and gradients; under
-    torch.compile the partitioner may then save bool masks): the baseline of ``benchmarks/update_speed.py``'s
-    ``-torch-relu`` variants and of the tests. Returns how many were replaced."""
-    replaced = 0
-    for parent in list(module.modules()):
-        for name, child in list(parent.named_children()):
-            if isinstance(child, ReLU):
-                setattr(parent, name, nn.ReLU())
-                replaced += 1
-    return replaced
-
-
 #: The MLP torsos of the actor and the (MLP) critic: the paper's, and SAC's.
 TORSOS = ("layernorm", "relu")
 #: The actor's output heads: MPO's (small-init mean, softplus stddev) and SAC's (clipped log-stddev).

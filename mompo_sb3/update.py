@@ -15,7 +15,7 @@ An update is three steps:
 2. :func:`update_losses`: the critic's cross-entropy, the E-step (:func:`estep`, one temperature
    dual per objective with a fixed bound, a per-state bisection for learned bounds), the
    M-step's weighted likelihood under decoupled KL trust regions (with ``reparam_weight`` > 0,
-   plus :func:`reparam_task_loss`, a pathwise estimate of the task's M-step gradient). Returns the named losses
+   plus :func:`pathwise_step`, a pathwise estimate of the task's M-step gradient). Returns the named losses
    (:class:`Losses`, summed for one backward pass) and the named statistics (a dict), so a
    statistic's name and value cannot drift apart.
 3. The optimizer steps, in ``MOMPO._gradient_step`` (after the non-finite check).
@@ -59,8 +59,6 @@ class UpdateConfig:
     bf16_critic: bool
     device_type: str
     reparam_weight: float = 0.0  # beta of the pathwise task term (0: the paper's MO-MPO)
-    #: (objective index k, value objective) pairs whose pathwise step joins the task's (Q_k / eta_k)
-    reparam_objectives: tuple = ()
     #: the pathwise step's entropy bonus ``-alpha log pi`` (``MOMPO(entropy_coef=...)``); alpha from the policy
     entropy_bonus: bool = False
     learn_entropy_coef: bool = False
@@ -242,12 +240,6 @@ def estep(
                  bounds[learned_index])  # fmt: skip
 
 
-def reparam_task_loss(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperatures: th.Tensor,
-                      config: UpdateConfig) -> th.Tensor:  # fmt: skip
-    """The pathwise step's loss alone (:func:`pathwise_step`'s first output)."""
-    return pathwise_step(policy, next_observations, mean, stddev, temperatures, config)[0]
-
-
 def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperatures: th.Tensor,
                   config: UpdateConfig) -> tuple[th.Tensor, th.Tensor | None]:  # fmt: skip
     """``-beta * mean_B Q_task(s', mu + sigma * eps) / eta_task``: the pathwise estimate of the task's M-step gradient.
@@ -260,14 +252,11 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
     step of the size MO-MPO's own takes and inherits its scale invariance. The gradient reaches
     the policy only: the online critic is evaluated with detached weights and features.
 
-    ``config.reparam_objectives`` (value objectives whose Q is a differentiable function of the
-    action, e.g. the action penalty) add ``Q_k(s', a) / eta_k`` on the same sample, so each
-    objective keeps the relative weight its temperature gives it in the E-step. ``temperatures``
-    is the E-step's ``[K]`` (detached here).
+    ``temperatures`` is the E-step's ``[K]`` (detached here; the task's is the first).
 
     With ``config.task_fit`` False (the task's weighted fit off), this is the task's whole policy
     step, and its scale is the reward's: ``-beta * mean_B (Q_task - alpha log pi)``, SAC's actor
-    loss, with each value objective's ``Q_k`` weighted by ``eta_task / eta_k``.
+    loss.
 
     With ``config.entropy_bonus`` the task's value is SAC's soft one, ``Q_task - alpha log pi(a|s')``
     (alpha = ``exp(policy.log_entropy_coef)``, in the critic's units, detached here; ``log pi`` of the
@@ -289,9 +278,7 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
         log_prob = policy.action_log_prob(samples, mean, stddev)  # [B]
         q_task = q_task - policy.log_entropy_coef.detach().exp() * log_prob
     value = q_task / temperatures[0]  # [B]
-    for index, objective in config.reparam_objectives:
-        value = value + objective.q_values(next_observations, actions.unsqueeze(0)).squeeze(0) / temperatures[index]
-    if not config.task_fit:  # the task's whole step: SAC's actor loss in reward units (others relative to eta_task)
+    if not config.task_fit:  # the task's whole step: SAC's actor loss in reward units
         value = value * temperatures[0]
     return -config.reparam_weight * value.mean(), log_prob
 
@@ -374,7 +361,6 @@ __all__ = [
     "UpdateConfig",
     "estep",
     "pathwise_step",
-    "reparam_task_loss",
     "stat_names",
     "target_distributions",
     "target_pass",

@@ -36,3 +36,10 @@ def squashed_log_prob(mean, std, actions):
     return th.distributions.TransformedDistribution(
         th.distributions.Normal(mean, std), [th.distributions.TanhTransform()]
     ).log_prob(actions).sum(-1)  # fmt: skip
+
+
+def pathwise_loss(policy, next_observations, mean, stddev, temperatures, config):
+    """The pathwise step's loss alone (:func:`mompo_sb3.update.pathwise_step`'s first output)."""
+    from mompo_sb3.update import pathwise_step
+
+    return pathwise_step(policy, next_observations, mean, stddev, temperatures, config)[0]

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch as th
-from helpers import same_params, small_model
+from helpers import pathwise_loss, same_params, small_model
 
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.losses import categorical_cross_entropy, categorical_l2_project
 from mompo_sb3.policies import CriticEnsemble
-from mompo_sb3.update import reparam_task_loss, update_losses
+from mompo_sb3.update import update_losses
 
 ENCODED = {"width": 16, "blocks": 1, "expansion": 2}
 
@@ -96,7 +96,7 @@ def test_pathwise_step_follows_the_lowest_member(twin):
     mean = mean0.clone().requires_grad_(True)
     eta = th.tensor([0.5, 1.0])
     assert not config.bf16_critic
-    loss = reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), eta, config)
+    loss = pathwise_loss(policy, obs, mean, th.full_like(mean, 1e-6), eta, config)
     (grad,) = th.autograd.grad(loss, mean)
     point = mean0.clone().requires_grad_(True)
     features = policy.extract_features(obs, policy.critic_features_extractor)

@@ -106,7 +106,9 @@ def test_config_errors_before_anything_is_written(tmp_path):
         prepare("point_mass-composition", budget={"steps": 0}, out=tmp_path)
     figure = get_figure("point_mass-composition")
     bad_key = dataclasses.replace(figure, grid={"sparsity": [0.0]})
-    with pytest.raises(ConfigError, match="unknown grid key 'sparsity'; allowed: epsilon_task, teacher_epsilon, env, env.NAME"):
+    with pytest.raises(
+        ConfigError, match="unknown grid key 'sparsity'; allowed: epsilon_task, teacher_epsilon, env, env.NAME"
+    ):
         expand(bad_key, "small")
     with pytest.raises(ConfigError, match="grid key 'env': each value must map env keywords to values, got 0.35"):
         expand(dataclasses.replace(figure, grid={"env": [0.35]}), "small")

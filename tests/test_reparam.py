@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import pytest
 import torch as th
-from helpers import small_model
+from helpers import pathwise_loss, small_model
 
 import mompo_envs  # noqa: F401  (registers the ids)
 from mompo_sb3 import MOMPO
 from mompo_sb3.losses import mstep_loss
-from mompo_sb3.update import reparam_task_loss
 
 
 def _model_with_data(**kwargs):
@@ -33,7 +32,7 @@ def test_reparam_gradient_reaches_the_policy_and_not_the_critic():
     features = policy.extract_features(obs, policy.actor_features_extractor)
     mean, stddev = policy.actor(features)
     policy.zero_grad(set_to_none=True)
-    reparam_task_loss(policy, obs, mean, stddev, th.tensor(0.5), config).backward()
+    pathwise_loss(policy, obs, mean, stddev, th.tensor(0.5), config).backward()
     actor_grads = [p.grad for p in policy.actor.parameters()]
     assert any(g is not None and g.abs().sum() > 0 for g in actor_grads)
     assert all(p.grad is None for p in policy.critic.parameters())
@@ -47,7 +46,7 @@ def test_reparam_gradient_is_the_critics_action_gradient_over_the_temperature():
     mean0 = mean0.clamp(-0.8, 0.8)  # inside the bounds, where the critic sees the action
     mean = mean0.clone().requires_grad_(True)
     eta = th.tensor(0.3)
-    (grad,) = th.autograd.grad(reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), eta, config), mean)
+    (grad,) = th.autograd.grad(pathwise_loss(policy, obs, mean, th.full_like(mean, 1e-6), eta, config), mean)
     point = mean0.clone().requires_grad_(True)
     (dq,) = th.autograd.grad(_q_task(model, obs, point).sum(), point)
     th.testing.assert_close(grad, -dq / eta / len(obs), rtol=1e-3, atol=1e-6)
@@ -72,7 +71,7 @@ def test_reparam_step_matches_the_sampled_mpo_step_for_a_small_kl():
     mpo = mstep_loss(samples, weights, mean, stddev_old, mean_old, stddev_old, zero, zero, 5e-3, 5e-6).policy_loss
     (mpo_grad,) = th.autograd.grad(mpo, mean)
     mean = mean_old.clone().requires_grad_(True)
-    (path_grad,) = th.autograd.grad(reparam_task_loss(policy, obs, mean, stddev_old, eta, config), mean)
+    (path_grad,) = th.autograd.grad(pathwise_loss(policy, obs, mean, stddev_old, eta, config), mean)
     cosine = th.nn.functional.cosine_similarity(mpo_grad.flatten(), path_grad.flatten(), dim=0)
     assert cosine > 0.9, cosine
     ratio = path_grad.norm() / mpo_grad.norm()
@@ -128,39 +127,3 @@ def test_compiled_update_with_the_pathwise_term_stays_compiled_and_matches_eager
     with th._dynamo.config.patch(error_on_recompile=True):
         model.learn(30, reset_num_timesteps=False)
     assert functions.losses.active
-
-
-def test_reparam_value_objectives_add_the_action_penalty_pathwise_step():
-    """Past the bounds the critic (which clips its action input) has no action gradient: only the
-    action penalty's pathwise step, ``grad -(-||a - clip(a)||) / eta_penalty``, pulls the mean back."""
-    model, config, obs = _model_with_data(reparam_value_objectives=True)
-    names = [model.objectives[k].name for k, _ in config.reparam_objectives]
-    assert names == ["action_penalty"]
-    policy = model.policy
-    dim = model.action_space.shape[0]
-    mean0 = th.full((len(obs), dim), 1.5)
-    temperatures = th.tensor([0.3, 0.05])
-    mean = mean0.clone().requires_grad_(True)
-    (grad,) = th.autograd.grad(reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), temperatures, config), mean)
-    excess = mean0 - 1.0
-    expected = excess / excess.norm(dim=-1, keepdim=True) / temperatures[1] / len(obs)
-    th.testing.assert_close(grad, expected, rtol=1e-3, atol=1e-6)
-    # Without the option the task term alone sees nothing past the bounds.
-    _, config_task_only, _ = _model_with_data()
-    assert config_task_only.reparam_objectives == ()
-    mean = mean0.clone().requires_grad_(True)
-    (grad,) = th.autograd.grad(
-        reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), temperatures, config_task_only), mean
-    )
-    assert grad.abs().max() == 0
-
-
-def test_reparam_value_objectives_needs_reparam_weight_and_survives_save_and_load(tmp_path):
-    with pytest.raises(ValueError, match="reparam_value_objectives=True has no effect without reparam_weight"):
-        MOMPO("MlpPolicy", "Pendulum-v1", reparam_value_objectives=True)
-    model = small_model(seed=0, reparam_weight=0.7, reparam_value_objectives=True)
-    model.learn(60)
-    model.save(tmp_path / "m.zip")
-    loaded = MOMPO.load(tmp_path / "m.zip")
-    assert loaded.reparam_value_objectives is True
-    assert [loaded.objectives[k].name for k, _ in loaded._update_config().reparam_objectives] == ["action_penalty"]

@@ -15,7 +15,7 @@ from torch import nn
 
 from mompo_sb3 import MOMPO, Teacher
 from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic, ReLU
-from mompo_sb3.presets import PRESETS, RETIRED_PRESETS, build_preset_kwargs
+from mompo_sb3.presets import RETIRED_PRESETS, build_preset_kwargs
 from mompo_sb3.runtime import native_bf16
 from mompo_sb3.teachers import TeacherLoadError
 from mompo_teachers.train import evaluate
@@ -197,7 +197,11 @@ def test_small_budget_sac_preset_is_run_26s_command():
     preset, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, {})
     unused = {"v_min", "v_max"}
     assert {k: v for k, v in recorded.items() if k not in unused} == preset
-    assert RETIRED_PRESETS["small-budget-sac"][0].env_kwargs == RETIRED_PRESETS["small-budget"][0].env_kwargs == {"action_repeat": 2}
+    assert (
+        RETIRED_PRESETS["small-budget-sac"][0].env_kwargs
+        == RETIRED_PRESETS["small-budget"][0].env_kwargs
+        == {"action_repeat": 2}
+    )
 
 
 def _teacher_command(task: str) -> tuple[str, dict]:

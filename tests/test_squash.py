@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch as th
-from helpers import small_model, squashed_log_prob
+from helpers import pathwise_loss, small_model, squashed_log_prob
 
 from mompo_sb3 import MOMPO, Teacher
-from mompo_sb3.update import reparam_task_loss
 
 SQUASH = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
 
@@ -62,10 +61,10 @@ def test_pathwise_step_goes_through_the_tanh(squashed):
     obs = model.replay_buffer.sample(8).next_observations
     config = model._update_config()
     mean = th.full((8, 1), 30.0, requires_grad=True)  # deep in the tanh's flat part
-    (grad,) = th.autograd.grad(reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), th.ones(2), config), mean)
+    (grad,) = th.autograd.grad(pathwise_loss(policy, obs, mean, th.full_like(mean, 1e-6), th.ones(2), config), mean)
     assert grad.abs().max() < 1e-6  # d tanh / du ~ 4 exp(-60): no pull past the bound
     mean = th.zeros((8, 1), requires_grad=True)
-    (grad,) = th.autograd.grad(reparam_task_loss(policy, obs, mean, th.full_like(mean, 1e-6), th.ones(2), config), mean)
+    (grad,) = th.autograd.grad(pathwise_loss(policy, obs, mean, th.full_like(mean, 1e-6), th.ones(2), config), mean)
     assert grad.abs().max() > 0
 
 

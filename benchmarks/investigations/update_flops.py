@@ -10,8 +10,8 @@ time as ``update_speed.py`` takes it (compiled, its allocator, median of rounds)
 floor's part of it (the rest: the products' shortfall from the best rate, the other operations and the
 interpreter). Humanoid dimensions (obs 67, act 21), batch 256, the variants of ``update_speed.py``.
 
-    python benchmarks/update_flops.py --threads 2
-    python benchmarks/update_flops.py --variants small-budget-sac small-budget-sac-simba-joint --target-ms 12
+    python benchmarks/investigations/update_flops.py --threads 2
+    python benchmarks/investigations/update_flops.py --variants small-budget-sac small-budget-sac-simba-joint --target-ms 12
 
 A diagnostic for the issue's 12 ms target, not itself a target. SAC is SB3's, with SB3's networks.
 """
@@ -30,7 +30,7 @@ import torch as th
 from stable_baselines3 import SAC
 from torch.utils.flop_counter import FlopCounterMode
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import update_speed  # noqa: E402  (its env and buffer filling)
 from update_phases import VARIANTS  # noqa: E402  (the preset variants, as update_phases.py builds them)
 

@@ -4,8 +4,8 @@ with the bf16 target pass + bf16 online critic, and with both plus the compiled 
 Pendulum-v1 (the CI learning task's settings), several seeds each, deterministic evaluation
 over 10 episodes at the end. Prints a table and writes ``--out`` (CSV).
 
-    python benchmarks/bf16_learning.py --seeds 3 --steps 6000
-    python benchmarks/bf16_learning.py --variants fp32 bf16-all-compiled
+    python benchmarks/investigations/bf16_learning.py --seeds 3 --steps 6000
+    python benchmarks/investigations/bf16_learning.py --variants fp32 bf16-all-compiled
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ whether it pays on this CPU for the small-budget-sac preset's critics (two ReLU 
 humanoid dimensions, batch 256): forward and backward, under the preset's bf16 autocast and in
 fp32, paired rounds, ratio batched / loop (below 1: the batched pass is faster).
 
-    python benchmarks/ensemble_batching.py --threads 2
+    python benchmarks/investigations/ensemble_batching.py --threads 2
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from torch import nn
 from mompo_sb3 import cli
 from mompo_sb3.policies import CriticEnsemble, DistributionalCritic
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from update_speed import ACT_DIM, OBS_DIM  # noqa: E402  (humanoid dimensions, as the update benchmarks use)
 
 

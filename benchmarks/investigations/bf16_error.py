@@ -9,7 +9,7 @@ the online critic's dQ/da at the policy's samples in fp32 and under bf16 autocas
 policy step's direction). Written for humanoid runs 67-68 (the e2 and narrow presets with bf16 critics, seed 0, at
 the reward floor to 400k control steps where the fp32 runs 66 and 69 had left it at 200k):
 
-    python benchmarks/bf16_error.py --model runs/<run>/checkpoints/teacher_175000_steps.zip \\
+    python benchmarks/investigations/bf16_error.py --model runs/<run>/checkpoints/teacher_175000_steps.zip \\
         --buffer runs/<run>/checkpoints/teacher_replay_buffer_175000_steps.pkl
 """
 

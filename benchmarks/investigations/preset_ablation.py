@@ -4,7 +4,7 @@ Starts from a configuration known to learn Pendulum in 6k steps (tests/test_momp
 one lever at a time, then all of them; prints and writes (CSV) the deterministic evaluation
 return of each variant and seed.
 
-    python benchmarks/preset_ablation.py --seeds 0 1 --steps 6000 --out outputs/ablation_pendulum.csv
+    python benchmarks/investigations/preset_ablation.py --seeds 0 1 --steps 6000 --out outputs/ablation_pendulum.csv
 """
 
 from __future__ import annotations

@@ -8,21 +8,25 @@ of the paired ratios, so that a slower machine or a busy moment moves both sides
 ``reward_scale="auto"`` (humanoid run 64's option), whose per-update cost the update benchmark does not time: the
 buffer read every ``REWARD_SCALE_PERIOD`` updates and the rescaling of the critics' heads.
 
-    python benchmarks/preset_loop.py --preset small-budget-simba-narrow-e2 --set 'reward_scale="auto"'
+    python benchmarks/investigations/preset_loop.py --preset small-budget-simba-narrow-e2 --set 'reward_scale="auto"'
 """
 
 from __future__ import annotations
 
 import dataclasses
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import torch as th
-from training_loop import Timer  # the wall clock from the end of the warm-up (this folder's script)
 
 import mompo_envs  # noqa: F401  (registers the ids)
 from mompo_sb3 import MOMPO, cli
 from mompo_teachers.train import parse_overrides
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from training_loop import Timer  # noqa: E402  (the wall clock from the end of the warm-up: benchmarks/training_loop.py)
 
 
 def seconds_per_1000(preset: str, overrides: dict, warmup: int, steps: int, seed: int) -> float:
