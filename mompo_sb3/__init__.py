@@ -1,4 +1,4 @@
-"""mompo_sb3: MO-MPO for Stable-Baselines3, with teacher policies as KL objectives."""
+"""mompo_sb3: MO-MPO for Stable-Baselines3, with teacher policies as KL objectives (and SAC with the same teachers)."""
 
 from mompo_sb3.losses import categorical_l2_project, mstep_loss, per_state_temperature, temperature_dual
 from mompo_sb3.mompo import MOMPO, NonFiniteError
@@ -12,6 +12,7 @@ from mompo_sb3.policies import (
     MultiInputPolicy,
 )
 from mompo_sb3.presets import PRESETS, Preset
+from mompo_sb3.sac_teachers import SACWithTeachers
 from mompo_sb3.teachers import SwitchingTeacher, Teacher, TeacherLoadError, TeacherObjective
 
 __version__ = "0.2.0"
@@ -30,6 +31,7 @@ __all__ = [
     "Objective",
     "Preset",
     "RewardObjective",
+    "SACWithTeachers",
     "SwitchingTeacher",
     "Teacher",
     "TeacherLoadError",
