@@ -100,3 +100,19 @@ def test_the_trust_regions_of_humanoid_teachers_measure_a_lagged_policy():
 def test_an_unknown_trust_region_policy_is_named():
     with pytest.raises(ValueError, match=r"trust_region_policy must be one of \('sampling', 'target'\), got 'lagged'"):
         MOMPO("MlpPolicy", "Pendulum-v1", trust_region_policy="lagged")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"epsilon": 2.5}, r"epsilon of objective 'task' is 2.5; allowed: 0 < epsilon < log\(N\) = 2.079 \(N = 8"),
+        ({"teachers": {"x": "point_mass-line-x"}, "teacher_epsilon": 3.0}, r"'x' is 3.0; allowed: .*log\(N\) = 2.079"),
+        ({"teachers": {"x": "point_mass-line-x"}, "teacher_objective": "kl"}, r"teacher_objective.*'kl'"),
+        ({"teachers": {"stand": "humanoid-stand"}}, r"observation"),
+    ],
+)
+def test_bad_input_is_named_before_training(overrides, message):
+    """On the figures' agent: a bound out of range for its 8 samples, an unknown objective form, or a teacher of
+    other spaces (the humanoid stand teacher on point_mass) stop at construction, naming the value."""
+    with pytest.raises(ValueError, match=message):
+        MOMPO.preset("humanoid-teachers", "MlpPolicy", ENV, seed=0, **{**SMALL, **overrides})
