@@ -164,7 +164,9 @@ class SACWithTeachers(MOMPO):
     @property
     def ent_coef(self) -> float:
         """The entropy coefficient alpha now (in the critic's units)."""
-        return float(self.policy.log_entropy_coef.detach().exp())
+        log_alpha = self.policy.log_entropy_coef
+        assert log_alpha is not None
+        return float(log_alpha.detach().exp())
 
     @property
     def target_update_interval(self) -> int:
@@ -174,7 +176,6 @@ class SACWithTeachers(MOMPO):
         """One SAC gradient step in SB3's order (entropy coefficient, critics, actor), the teachers' fit in the
         actor's; returns its losses and statistics by name (no gradient)."""
         policy, config = self.policy, self._update_functions().config
-        autocast = {"device_type": config.device_type, "dtype": th.bfloat16, "enabled": config.bf16_critic}
         rewards = data.rewards.index_select(1, config.reward_columns)[:, :1]  # [B, 1] the task's column
         discounts = data.discounts if data.discounts is not None else self.gamma
         # The current policy's sample at s (SB3: actor.action_log_prob), its log-density for the entropy terms.
@@ -185,6 +186,7 @@ class SACWithTeachers(MOMPO):
         log_prob = self._log_prob(samples, mean, stddev)  # [B]
         # 1. The entropy coefficient: SAC's rule; the step below uses alpha from before it.
         log_alpha = policy.log_entropy_coef
+        assert log_alpha is not None  # SAC's policy always has one (ent_coef)
         alpha = log_alpha.detach().exp()
         zero = th.zeros((), device=mean.device)
         entropy_coef_loss = zero
@@ -197,12 +199,12 @@ class SACWithTeachers(MOMPO):
             next_samples = next_mean + next_stddev * th.empty_like(next_mean).normal_()
             next_log_prob = self._log_prob(next_samples, next_mean, next_stddev)  # [B]
             target_features = policy.extract_features(data.next_observations, policy.critic_features_extractor_target)
-            with th.autocast(**autocast):
+            with self._autocast():
                 next_q = policy.lowest_q(policy.critic_target(target_features, policy.squash(next_samples)))
             next_q = next_q.float() - alpha * next_log_prob  # [B]
             target_q = rewards + (1.0 - data.dones) * discounts * next_q.unsqueeze(-1)  # [B, 1]
         critic_features = policy.extract_features(data.observations, policy.critic_features_extractor)
-        with th.autocast(**autocast):
+        with self._autocast():
             current_q = policy.critic(critic_features, data.actions)  # [B, C * R, 1]
         current_q = current_q.float().view(current_q.shape[0], policy.n_critics, -1)[:, :, 0]  # [B, C] the task's
         critic_loss = 0.5 * (current_q - target_q).square().mean(dim=0).sum()
@@ -212,7 +214,7 @@ class SACWithTeachers(MOMPO):
         weights = {name: value.detach() for name, value in policy.critic.named_parameters()}
         with th.no_grad():
             features = policy.extract_features(data.observations, policy.critic_features_extractor)
-        with th.autocast(**autocast):
+        with self._autocast():
             q_pi = policy.lowest_q(th.func.functional_call(policy.critic, weights, (features, actions_pi)))
         actor_loss = (alpha * log_prob - q_pi.float()).mean()
         stats: dict[str, th.Tensor] = {}
@@ -235,6 +237,10 @@ class SACWithTeachers(MOMPO):
             **stats,
         }
 
+    def _autocast(self) -> th.autocast:
+        """bfloat16 autocast of the critics' passes where ``bf16_critic`` is on (a no-op otherwise)."""
+        return th.autocast(self.device.type, dtype=th.bfloat16, enabled=bool(self.bf16_critic))
+
     @staticmethod
     def _log_prob(samples: th.Tensor, mean: th.Tensor, stddev: th.Tensor) -> th.Tensor:
         """log pi(tanh(u)|s) as SB3's squashed Gaussian takes it: the tanh's log-Jacobian as ``log(1 - tanh(u)^2 +
@@ -250,13 +256,13 @@ class SACWithTeachers(MOMPO):
             mean_old, stddev_old = mean.detach(), stddev.detach()
             sampled = mean_old + stddev_old * th.randn((self.n_action_samples, *mean.shape), device=mean.device)
             actions = policy.squash(sampled)  # [N, B, D]
-            q_values = []
+            per_teacher = []
             for objective in self.value_objectives:
                 q = objective.q_values(observations, actions)  # [N, B]
                 if getattr(objective, "subtracts_old_log_prob", False):  # log_ratio: log pi_T - log pi_old (pre-tanh)
-                    q = q - objective.sign * gaussian_log_prob(sampled, mean_old, stddev_old)
-                q_values.append(q)
-            q_values = th.stack(q_values)  # [T, N, B]
+                    q = q - getattr(objective, "sign", 1.0) * gaussian_log_prob(sampled, mean_old, stddev_old)
+                per_teacher.append(q)
+            q_values = th.stack(per_teacher)  # [T, N, B]
         index = th.arange(1, len(self.objectives), device=mean.device)  # the teachers' temperatures (0: the task's)
         e = temperature_dual(q_values, policy.duals.temperatures()[index], config.epsilons[index])
         alpha_mean, alpha_stddev = policy.duals.alphas()

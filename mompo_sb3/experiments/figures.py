@@ -214,7 +214,7 @@ def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: Te
                      reference: bool = False) -> Figure:  # fmt: skip
     """A humanoid figure of the paper's usual shape: no teacher against one teacher, over a grid of bounds and sparsity;
     with ``reference`` also the SAC-step preset with the teacher at 0.1 (one seed), labelled as the hybrid."""
-    settings = (_humanoid("no teacher", env_id), _humanoid(label, env_id, teachers=(teacher,)))
+    settings: tuple[Setting, ...] = (_humanoid("no teacher", env_id), _humanoid(label, env_id, teachers=(teacher,)))
     if reference:
         hybrid = Setting(f"hybrid (SAC task step), {label} 0.1", env_id, preset=HYBRID_PRESET,
                          agent={"n_action_samples": 8}, teachers=(teacher,), teacher_epsilon=0.1, seeds=1,
