@@ -254,10 +254,11 @@ def test_trial_measures_on_known_policies(tmp_path):
     assert MOMPO.load(path).policy is not None
 
 
-def test_humanoid_figures_build_their_agents_on_the_preset_that_learns(tmp_path):
+def test_humanoid_figures_build_their_agents_on_mompos_own_step(tmp_path):
     """Each humanoid figure's MOMPO trials build their agent (preset, shipped teachers, learned bounds within
-    log N) on ``small-budget-sac``, with the same update in the settings with and without teachers."""
-    from mompo_sb3.experiments.figures import HUMANOID_AGENT, HUMANOID_PRESET
+    log N) on ``humanoid-teachers`` (the task in the E-step's fit, trust regions against the target policy), with the
+    same update in the settings with and without teachers; the stand figure's hybrid row is labelled as such."""
+    from mompo_sb3.experiments.figures import HUMANOID_AGENT, HUMANOID_PRESET, HYBRID_PRESET
     from mompo_sb3.experiments.trial import build_agent, make_env
 
     names = ("humanoid-stand-stand-teacher", "humanoid-walk-stand-teacher", "humanoid-walk-switching",
@@ -266,16 +267,21 @@ def test_humanoid_figures_build_their_agents_on_the_preset_that_learns(tmp_path)
     for name in names:
         for trial in {t.variant: t for t in expand(get_figure(name), "small", seeds=1)}.values():
             setting = trial.setting
-            assert setting.preset == HUMANOID_PRESET and dict(setting.agent) == HUMANOID_AGENT, trial.variant
+            hybrid = setting.preset == HYBRID_PRESET
+            if hybrid:
+                assert setting.label.startswith("hybrid (SAC task step)") and name == "humanoid-stand-stand-teacher"
+            else:
+                assert setting.preset == HUMANOID_PRESET and dict(setting.agent) == HUMANOID_AGENT, trial.variant
             setting = dataclasses.replace(setting, agent={**setting.agent, "buffer_size": 1000})
             env = make_env(setting)
             model = build_agent(setting, 0, env, tmp_path)
             assert model.n_action_samples == 8 and model.policy.n_critics == 2, trial.variant
+            assert model.task_fit is not hybrid and (model.trust_region_policy == "target") is not hybrid
             teacher_names = [o.name for o in model.objectives if o.name in {spec.name for spec in setting.teachers}]
             assert len(teacher_names) == len(setting.teachers), (trial.variant, [o.name for o in model.objectives])
             env.close()
             labels.add((name, setting.label))
-    assert len(labels) == 9  # 2 + 2 + 2 + 3 settings, each over its grid (bounds, sparsity)
+    assert len(labels) == 10  # 3 + 2 + 2 + 3 settings, each over its grid (bounds, sparsity)
 
 
 def test_a_killed_trial_resumes_from_its_checkpoint(tmp_path, monkeypatch):
