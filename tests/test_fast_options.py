@@ -79,6 +79,9 @@ def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path
     gamma_n = model.gamma * (1.0 - data.dones.squeeze(-1))
     inputs = (data.next_observations, data.rewards, gamma_n, th.randn(8, 32, 1))
     for fast, slow in zip(functions.distributions.compiled(*inputs), functions.eager_distributions(*inputs), strict=True):
+        if slow is None:  # the trust regions' reference: only with trust_region_policy="target" and online samples
+            assert fast is None
+            continue
         assert th.allclose(fast, slow, rtol=rtol, atol=rtol * 1e-2)
     target = model._target_pass(data)
     args = (data.observations, data.actions, data.next_observations, target)
