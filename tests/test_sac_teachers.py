@@ -118,3 +118,17 @@ def test_a_model_saved_with_mompos_sac_step_loads_as_sac_with_teachers(tmp_path)
     np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], old.predict(obs, deterministic=True)[0])
     loaded.learn(50, reset_num_timesteps=False)
     assert loaded._n_updates > old._n_updates
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
+def test_learns_pendulum():
+    """CI-sized learning check: SAC's defaults with 64x64 networks swing Pendulum-v1 up within 8k steps (>= -400 on
+    10 seeded episodes)."""
+    from mompo_teachers.train import evaluate
+
+    model = SACWithTeachers("MlpPolicy", "Pendulum-v1", seed=0, learning_starts=500,
+                            policy_kwargs={"net_arch": {"pi": [64, 64], "qf": [64, 64]}})  # fmt: skip
+    model.learn(8000)
+    mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
+    assert mean_return >= -400, mean_return
