@@ -138,6 +138,8 @@ def analyse(root: Path, trials: Sequence[Trial] | None = None, title: str = "") 
         if len(set(panels.values())) > 1 and "return_mean" in metrics:  # one curve PNG per panel too
             for panel in dict.fromkeys(panels.values()):
                 in_panel = [r for r in rows if panels.get(r["variant"]) == panel]
+                if not in_panel:  # no trial of that panel has finished
+                    continue
                 figures += plot_curves(root, in_panel, ["return_mean"], f"{title or trials[0].figure} [{panel}]",
                                        suffix=f"_{slug(panel)}")  # fmt: skip
     if any("final_distance" in t.measures for t in trials):
