@@ -11,9 +11,10 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, ReplayBufferSamples, Schedule
 
-from mompo_sb3.losses import DUAL_PARAMETER_FLOOR, gaussian_log_prob, mstep_loss, temperature_dual
+from mompo_sb3.losses import DUAL_PARAMETER_FLOOR, mstep_loss, temperature_dual
 from mompo_sb3.mompo import MOMPO, NonFiniteError
 from mompo_sb3.policies import MOMPOPolicy
+from mompo_sb3.update import value_objective_q
 
 #: SAC's networks, as MOMPO's policy builds them: ReLU MLPs of 256x256, a tanh-squashed Gaussian with a clipped
 #: log-stddev head, two scalar critics (clipped double Q). ``policy_kwargs`` given to the class win key by key.
@@ -256,24 +257,19 @@ class SACWithTeachers(MOMPO):
             mean_old, stddev_old = mean.detach(), stddev.detach()
             sampled = mean_old + stddev_old * th.randn((self.n_action_samples, *mean.shape), device=mean.device)
             actions = policy.squash(sampled)  # [N, B, D]
-            per_teacher = []
-            for objective in self.value_objectives:
-                q = objective.q_values(observations, actions)  # [N, B]
-                if getattr(objective, "subtracts_old_log_prob", False):  # log_ratio: log pi_T - log pi_old (pre-tanh)
-                    q = q - getattr(objective, "sign", 1.0) * gaussian_log_prob(sampled, mean_old, stddev_old)
-                per_teacher.append(q)
-            q_values = th.stack(per_teacher)  # [T, N, B]
+            q_values = th.stack(value_objective_q(self.value_objectives, observations, actions, sampled, mean_old,
+                                                  stddev_old))  # fmt: skip  # [T, N, B]
         index = th.arange(1, len(self.objectives), device=mean.device)  # the teachers' temperatures (0: the task's)
-        e = temperature_dual(q_values, policy.duals.temperatures()[index], config.epsilons[index])
+        temperatures, epsilons = policy.duals.temperatures()[index], config.epsilons[index]
+        e = temperature_dual(q_values, temperatures, epsilons)
         alpha_mean, alpha_stddev = policy.duals.alphas()
         fit = mstep_loss(sampled, e.weights.sum(dim=0), mean, stddev, mean_old, stddev_old, alpha_mean.detach(),
                          alpha_stddev.detach(), 1.0, 1.0)  # fmt: skip
-        names = [o.name for o in self.value_objectives]
         stats = {}
-        for k, name in enumerate(names):
-            stats[f"{name}/temperature"] = policy.duals.temperatures()[index][k].detach()
-            stats[f"{name}/kl_q_rel"] = (e.kl[k] / config.epsilons[index][k]).detach()
-            stats[f"{name}/q_mean"] = q_values[k].mean()
+        for k, objective in enumerate(self.value_objectives):
+            stats[f"{objective.name}/temperature"] = temperatures[k].detach()
+            stats[f"{objective.name}/kl_q_rel"] = (e.kl[k] / epsilons[k]).detach()
+            stats[f"{objective.name}/q_mean"] = q_values[k].mean()
         return fit.policy_loss, e.temperature_loss, stats
 
     def _step(self, optimizer: th.optim.Optimizer, loss: th.Tensor, name: str, logged: th.Tensor,
@@ -283,10 +279,8 @@ class SACWithTeachers(MOMPO):
         for opt in (optimizer, *others):
             opt.zero_grad(set_to_none=True)
         loss.backward()
-        params = optimizer.param_groups[0]["params"]
-        norm = th.nn.utils.clip_grad_norm_(params, self.max_grad_norm, foreach=True) if math.isfinite(
-            self.max_grad_norm
-        ) else th.zeros(())  # fmt: skip
+        # the gradient's norm (checked below); with max_grad_norm None (inf) the clip scales by exactly 1
+        norm = th.nn.utils.clip_grad_norm_(optimizer.param_groups[0]["params"], self.max_grad_norm, foreach=True)
         if not (bool(th.isfinite(loss.detach())) and bool(th.isfinite(norm))):
             raise NonFiniteError(
                 f"SACWithTeachers update {self._n_updates}: non-finite {name}={float(logged)} or its gradient; training "

@@ -189,16 +189,25 @@ def target_pass(distributions: Callable[..., TargetPass], value_objectives: Sequ
     batch, action_dim = data.actions.shape
     noise = th.randn((config.n_action_samples, batch, action_dim), device=data.actions.device)  # [N, B, D]
     result = distributions(data.next_observations, rewards, discounts, noise)
-    q_values = [result.q_values]
-    old_log_prob = None
+    others = value_objective_q(value_objectives, data.next_observations, result.actions, result.sampled,
+                               result.mean_old, result.stddev_old)  # fmt: skip
+    return result._replace(q_values=th.cat([result.q_values, *(q.unsqueeze(0) for q in others)], dim=0))  # [K, N, B]
+
+
+def value_objective_q(value_objectives: Sequence, observations, actions: th.Tensor, sampled: th.Tensor,
+                      mean_old: th.Tensor, stddev_old: th.Tensor) -> list[th.Tensor]:  # fmt: skip
+    """Each value objective's Q [N, B] on ``actions = squash(sampled)``, the samples [N, B, D] of
+    ``N(mean_old, stddev_old)``. A teacher's ``log_ratio`` form subtracts the samples' log-density, taken where
+    the teacher's is (before the tanh) and computed once for all such teachers."""
+    q_values, old_log_prob = [], None
     for objective in value_objectives:
-        q = objective.q_values(data.next_observations, result.actions)  # [N, B]
+        q = objective.q_values(observations, actions)  # [N, B]
         if getattr(objective, "subtracts_old_log_prob", False):  # a teacher's log_ratio form: log pi_T - log pi_old
-            if old_log_prob is None:  # the samples' density in the space the teacher's is taken in (pre-tanh)
-                old_log_prob = gaussian_log_prob(result.sampled, result.mean_old, result.stddev_old)
+            if old_log_prob is None:
+                old_log_prob = gaussian_log_prob(sampled, mean_old, stddev_old)
             q = q - objective.sign * old_log_prob
-        q_values.append(q.unsqueeze(0))  # [1, N, B]
-    return result._replace(q_values=th.cat(q_values, dim=0))  # [K, N, B]
+        q_values.append(q)
+    return q_values
 
 
 def estep(
@@ -365,4 +374,5 @@ __all__ = [
     "target_distributions",
     "target_pass",
     "update_losses",
+    "value_objective_q",
 ]

@@ -3,12 +3,18 @@ reads the saved output's sign in place of a bool mask, which Inductor's CPU kern
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 import torch as th
 from torch import nn
 from torch.nn import functional as F
 
 from mompo_sb3.policies import ReLU, ResidualBlock, _ReLUFromOutput, relu
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks" / "investigations"))
+from torch_relu import use_torch_relu  # noqa: E402  (the update benchmark's baseline: torch's ReLU modules back in)
 
 
 def inputs_with_zeros(seed: int = 0) -> th.Tensor:
@@ -104,17 +110,6 @@ def test_inside_compile_the_backward_reads_the_outputs_sign_not_a_mask():
     assert "aten.sign.default" in ours and "aten.threshold_backward.default" not in ours
     block.act = nn.ReLU()
     assert "aten.threshold_backward.default" in compiled_graph_ops(block, x)
-
-
-def use_torch_relu(module: nn.Module) -> int:
-    """Every :class:`ReLU` inside ``module`` replaced by ``torch.nn.ReLU``; how many."""
-    replaced = 0
-    for parent in list(module.modules()):
-        for name, child in list(parent.named_children()):
-            if isinstance(child, ReLU):
-                setattr(parent, name, nn.ReLU())
-                replaced += 1
-    return replaced
 
 
 def test_compiled_training_is_the_same_with_torch_relu():

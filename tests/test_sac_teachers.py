@@ -132,3 +132,18 @@ def test_learns_pendulum():
     model.learn(8000)
     mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
     assert mean_return >= -400, mean_return
+
+
+def test_a_nan_reward_stops_the_update_before_any_parameter_changes():
+    """A non-finite critic loss (a NaN reward in the batch) raises NonFiniteError naming it; nothing has moved."""
+    from mompo_sb3 import NonFiniteError
+
+    _, ours = twin_models()
+    np.random.seed(3)
+    batch = ours.replay_buffer.sample(64)
+    rewards = batch.rewards.clone()
+    rewards[5] = float("nan")
+    before = {name: value.clone() for name, value in ours.policy.state_dict().items()}
+    with pytest.raises(NonFiniteError, match="non-finite critic_loss=nan"):
+        one_update(ours, batch._replace(rewards=rewards), seed=1)
+    assert all(th.equal(value, before[name]) for name, value in ours.policy.state_dict().items())
