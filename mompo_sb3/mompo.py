@@ -58,7 +58,7 @@ class UpdateFunctions(NamedTuple):
     losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]  # (obs, actions, next_obs, target)
     eager_distributions: Callable[..., update.TargetPass]
     eager_losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]
-    #: (index into ``Losses``, name) of the losses logged: all but ``entropy_coef_loss`` where alpha is not learned
+    #: (index into ``Losses``, name) of the losses logged
     logged_losses: tuple[tuple[int, str], ...]
 
 
@@ -132,15 +132,6 @@ class MOMPO(OffPolicyAlgorithm):
         ``-E_eps[Q_task(s', mu + sigma eps)] / eta_task`` through the online critic's action
         gradient (:func:`mompo_sb3.update.pathwise_step`); the KL trust regions still bound
         the step. 0 (default): the paper's MO-MPO. Needs the task objective (``epsilon`` set).
-    :param entropy_coef: ``None`` (default, the paper's): no entropy term. With ``reparam_weight`` > 0,
-        the pathwise step maximises SAC's soft value ``Q_task - alpha log pi(a|s')`` instead of
-        ``Q_task`` (``log pi`` of the squashed action with ``squash_actions``): a float alpha >= 0
-        (the critic's units) fixed, or ``"auto"`` / ``"auto_<init>"`` learned as SAC learns it (initial
-        value 1 or ``<init>``, at ``learning_rate``) so that the entropy tracks ``target_entropy``. The
-        critic's units are reward units times ``reward_scale`` when set (with ``"auto"``, the first read's:
-        alpha then stays the same in reward units as the scale moves).
-        Logged as ``train/entropy`` and ``train/entropy_coef``.
-    :param target_entropy: the learned alpha's target, ``"auto"`` (SAC's ``-dim(A)``) or a float.
     :param reward_scale: ``None`` (default): the rewards as stored. A float > 0 multiplies every reward
         column of each sampled batch (the critics then learn ``reward_scale`` times the return: scale
         ``v_min``/``v_max`` with it for a categorical critic). ``"auto"`` (MR.Q's reward scaling, scalar
@@ -148,28 +139,16 @@ class MOMPO(OffPolicyAlgorithm):
         least ``REWARD_SCALE_FLOOR`` (so at most 1 / floor times), recomputed every
         ``REWARD_SCALE_PERIOD`` updates, so that the critic's values stay ~1 / (1 - gamma) whether the
         rewards are 0.01 (a humanoid on the floor) or 1 per step; at each new read the critics' outputs
-        (online and target), the reward objectives' temperatures and the entropy coefficient are multiplied
+        (online and target) and the reward objectives' temperatures (and SACWithTeachers' entropy coefficient) are multiplied
         by new / old, so no value changes in reward units. The buffer keeps the env's rewards;
         logged as ``train/reward_scale`` (the task column's); ``train/<objective>/q_mean`` is then in the
         scaled units (:meth:`reward_scales` divides them out). ``"auto"`` reads the stored rewards, so do
         not combine it with ``VecNormalize(norm_reward=True)`` (which scales them again at sampling).
-    :param soft_target: with ``entropy_coef`` set, the task critic also learns SAC's soft value: its
-        bootstrap gains ``gamma^n * alpha * H(s')`` (``H`` the target policy's entropy at s', estimated
-        from the N samples), so the E-step and the pathwise step see a value that includes the future
-        entropy, as SAC's critic does. Default False (the bonus in the pathwise step only). The soft
-        values can fall below ``v_min`` where the entropy is negative and the rewards small: widen the
-        support if so.
-    :param task_fit: ``True`` (default, the paper's): the task's improved distribution ``q_task`` joins
-        the M-step's weighted fit. ``False`` (with ``reparam_weight`` > 0): it does not; the task's
-        policy step is the pathwise one alone, in reward units, ``-beta * E[Q_task - alpha log pi]``
-        (SAC's actor loss), while the other objectives (teachers) keep their weighted fit and every
-        trust region stays. The task's temperature still learns (and is logged).
     :param bootstrap_policy: ``"target"`` (default, the paper's and acme's): the N actions at s' that
         the critic's target and the E-step evaluate are samples of the target policy, which is also
         the M-step's trust-region reference. ``"online"``: of the current policy (SAC's bootstrap);
         the trust regions are then relative to the current policy and bound nothing across updates,
-        so use it with ``task_fit=False`` (the pathwise step alone), where it gives SAC's update, or
-        with ``trust_region_policy="target"``.
+        so use it with ``trust_region_policy="target"``.
     :param trust_region_policy: the policy the M-step's KL trust regions are measured from:
         ``"sampling"`` (default) the one whose samples the E-step weighs (the target policy, or the current
         one with ``bootstrap_policy="online"``); ``"target"``: the target policy always. With online
@@ -262,11 +241,7 @@ class MOMPO(OffPolicyAlgorithm):
         epsilon_mean: float = 5e-3,
         epsilon_stddev: float = 5e-6,
         reparam_weight: float = 0.0,
-        entropy_coef: float | str | None = None,
-        target_entropy: float | str = "auto",
         reward_scale: float | str | None = None,
-        soft_target: bool = False,
-        task_fit: bool = True,
         bootstrap_policy: str = "target",
         trust_region_policy: str = "sampling",
         warmup_actions: str = "uniform",
@@ -322,12 +297,8 @@ class MOMPO(OffPolicyAlgorithm):
         self.n_action_samples = int(n_action_samples)
         self.epsilon_mean, self.epsilon_stddev = float(epsilon_mean), float(epsilon_stddev)
         self.reparam_weight = float(reparam_weight)
-        self.entropy_coef = entropy_coef
-        self.target_entropy = target_entropy
         self.reward_scale = reward_scale
         self._reward_scale_values: np.ndarray | None = None  # "auto": the scales the critics' values are in (saved)
-        self.soft_target = soft_target
-        self.task_fit = task_fit
         self.bootstrap_policy = bootstrap_policy
         self.trust_region_policy = trust_region_policy
         self.warmup_actions = warmup_actions
@@ -395,7 +366,6 @@ class MOMPO(OffPolicyAlgorithm):
         if self.reparam_weight > 0 and not (self.objectives and self.objectives[0].name == "task"):
             raise ValueError(f"reparam_weight={self.reparam_weight!r} needs the task objective (epsilon set), "
                              f"got objectives {[o.name for o in self.objectives]}")  # fmt: skip
-        entropy_init = self._entropy_setting()[0]  # raises on a bad entropy_coef / target_entropy
         scale = self.reward_scale
         if scale == "auto":
             critic_type = (self.policy_kwargs or {}).get("critic_type", "categorical")
@@ -409,16 +379,6 @@ class MOMPO(OffPolicyAlgorithm):
             isinstance(scale, (int, float)) and not isinstance(scale, bool) and scale > 0 and math.isfinite(scale)
         ):
             raise ValueError(f"reward_scale must be None, 'auto' or a finite number > 0, got {scale!r}")
-        if not isinstance(self.soft_target, bool):
-            raise ValueError(f"soft_target must be True or False, got {self.soft_target!r}")
-        if self.soft_target and entropy_init is None:
-            raise ValueError("soft_target=True puts the entropy bonus into the critic's target: it needs entropy_coef set "
-                             "(a float >= 0, 'auto' or 'auto_<init>'), got entropy_coef=None")  # fmt: skip
-        if not isinstance(self.task_fit, bool):
-            raise ValueError(f"task_fit must be True or False, got {self.task_fit!r}")
-        if not self.task_fit and self.reparam_weight == 0:
-            raise ValueError("task_fit=False leaves the task's policy step to the pathwise one: it needs reparam_weight > 0 "
-                             f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
         if self.bootstrap_policy not in BOOTSTRAP_POLICIES:
             raise ValueError(f"bootstrap_policy must be one of {BOOTSTRAP_POLICIES}, got {self.bootstrap_policy!r}")
         if self.trust_region_policy not in TRUST_REGION_POLICIES:
@@ -440,39 +400,21 @@ class MOMPO(OffPolicyAlgorithm):
         if self.n_vector_rewards and isinstance(self.observation_space, spaces.Dict):
             raise ValueError("vector-reward objectives need a Box observation space")
 
-    def _entropy_setting(self) -> tuple[float | None, bool, float]:
-        """(initial alpha or None, learned?, target entropy) from ``entropy_coef`` and ``target_entropy``."""
-        value = getattr(self, "entropy_coef", None)  # zips saved before the option lack it
-        if value is None:
-            return None, False, 0.0
-        allowed = "None, a finite number >= 0, 'auto' or 'auto_<initial value > 0>'"
-        if isinstance(value, str):
-            if not value.startswith("auto"):
-                raise ValueError(f"entropy_coef must be {allowed}, got {value!r}")
-            try:
-                init = float(value[5:]) if value.startswith("auto_") else (1.0 if value == "auto" else float("nan"))
-            except ValueError:
-                init = float("nan")
-            if not (init > 0 and math.isfinite(init)):
-                raise ValueError(f"entropy_coef must be {allowed}, got {value!r}")
-            learned = True
-        elif isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0 and math.isfinite(value):
-            init, learned = float(value), False
-        else:
-            raise ValueError(f"entropy_coef must be {allowed}, got {value!r}")
-        if self.reparam_weight == 0:
-            raise ValueError(f"entropy_coef={value!r} acts through the pathwise step: it needs reparam_weight > 0 "
-                             f"(got reparam_weight={self.reparam_weight!r})")  # fmt: skip
-        target = getattr(self, "target_entropy", "auto")
-        action_dim = int(np.prod(self.action_space.shape or (1,)))
-        if isinstance(target, str) and target == "auto":
-            target_value = -float(action_dim)
-        elif isinstance(target, (int, float)) and not isinstance(target, bool) and math.isfinite(target):
-            target_value = float(target)
-        else:
-            raise ValueError(f"target_entropy must be 'auto' (-dim(A) = {-action_dim}) or a finite number, got {target!r}")
-        # a fixed alpha of 0 is kept as the smallest positive float, so the policy's log stays finite
-        return max(init, 1e-30), learned, target_value
+    def _extra_policy_kwargs(self) -> dict[str, Any]:
+        """Policy keywords a subclass adds to MOMPO's (:class:`~mompo_sb3.SACWithTeachers`: its entropy
+        coefficient); none for MOMPO."""
+        return {}
+
+    def _check_saved_algorithm(self) -> None:
+        """A model saved by MOMPO's former SAC task step (``entropy_coef``/``task_fit=False``, before
+        :class:`~mompo_sb3.SACWithTeachers`) is that class's: refuse it here, naming where it loads."""
+        sac_step = getattr(self, "entropy_coef", None) is not None or getattr(self, "task_fit", True) is False
+        if sac_step and type(self) is MOMPO:
+            raise ValueError(
+                "this model was saved by MOMPO with SAC's task step (entropy_coef="
+                f"{getattr(self, 'entropy_coef', None)!r}, task_fit={getattr(self, 'task_fit', True)!r}), which is now its "
+                "own class: load it with mompo_sb3.SACWithTeachers.load(path) (Teacher.load reads its policy as before)"
+            )
 
     def _learned_indices(self) -> list[int]:
         return [k for k, o in enumerate(self.objectives) if o.learned]
@@ -490,6 +432,7 @@ class MOMPO(OffPolicyAlgorithm):
         return max((o.reward_index for o in self.reward_objectives), default=0)
 
     def _setup_model(self) -> None:
+        self._check_saved_algorithm()
         self._validate()
         # Models saved before the "auto" option hold only the effective flags: those are their requests.
         for name in ("bf16_target", "bf16_critic"):
@@ -521,9 +464,7 @@ class MOMPO(OffPolicyAlgorithm):
             init_temperature=self.init_temperature,
             dual_learning_rate=self.dual_learning_rate,
         )
-        init_entropy_coef, learn_entropy_coef, _ = self._entropy_setting()
-        if init_entropy_coef is not None:  # absent otherwise: policies saved before the option stay loadable
-            self.policy_kwargs.update(init_entropy_coef=init_entropy_coef, learn_entropy_coef=learn_entropy_coef)
+        self.policy_kwargs.update(self._extra_policy_kwargs())
         with warnings.catch_warnings():
             if "n_steps" in self.replay_buffer_kwargs:  # a loaded model: its buffer class already has them
                 warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
@@ -620,7 +561,7 @@ class MOMPO(OffPolicyAlgorithm):
         """``reward_scale="auto"``: read the buffer's scales again and move everything in the critics' units to
         them, so that no value changes in reward units (MR.Q converts its target network's values from the old
         scale to the new one for the same reason): each reward head's outputs, online and target, its
-        temperature, and the entropy coefficient (the task's units) are multiplied by new / old. Without
+        temperature, and an entropy coefficient (SACWithTeachers', the task's units) are multiplied by new / old. Without
         it the critic would carry the old scale's values into its bootstrap for ~1 / (1 - gamma) target periods."""
         scales = self._buffer_reward_scales()
         previous = getattr(self, "_reward_scale_values", None)
@@ -671,7 +612,6 @@ class MOMPO(OffPolicyAlgorithm):
         """The update's constants, from the objectives and the current options."""
         learned = self._learned_indices()
         device = self.device
-        entropy = self._entropy_setting()
         return update.UpdateConfig(
             epsilons=th.tensor([o.kl_bound for o in self.objectives], dtype=th.float32, device=device),
             fixed_index=th.tensor([k for k in range(len(self.objectives)) if k not in learned], device=device),
@@ -684,11 +624,6 @@ class MOMPO(OffPolicyAlgorithm):
             bf16_critic=self.bf16_critic,
             device_type=device.type,
             reparam_weight=getattr(self, "reparam_weight", 0.0),  # zips saved before the option lack it
-            entropy_bonus=entropy[0] is not None,
-            learn_entropy_coef=entropy[1],
-            target_entropy=entropy[2],
-            soft_target=bool(getattr(self, "soft_target", False)),  # zips saved before the option lack it
-            task_fit=bool(getattr(self, "task_fit", True)),  # zips saved before the option lack it
             online_bootstrap=getattr(self, "bootstrap_policy", "target") == "online",  # ditto
             trust_target=getattr(self, "trust_region_policy", "sampling") == "target",  # ditto
         )
@@ -703,7 +638,7 @@ class MOMPO(OffPolicyAlgorithm):
             def distributions(next_observations, rewards, discounts, noise) -> update.TargetPass:
                 return update.target_distributions(
                     policy, critic_samples, next_observations, rewards, discounts, noise,
-                    soft_target=config.soft_target, online_bootstrap=config.online_bootstrap,
+                    online_bootstrap=config.online_bootstrap,
                     trust_target=config.trust_target,
                 )  # fmt: skip
 
@@ -717,8 +652,7 @@ class MOMPO(OffPolicyAlgorithm):
                     warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
                 else:
                     compiled_losses = runtime.CompiledOrEager(losses, "the update")
-            logged = tuple((i, name) for i, name in enumerate(update.Losses._fields)
-                           if name != "entropy_coef_loss" or config.learn_entropy_coef)  # fmt: skip
+            logged = tuple(enumerate(update.Losses._fields))
             self._update = UpdateFunctions(config, compiled_distributions or distributions, compiled_losses or losses,
                                            distributions, losses, logged)  # fmt: skip
         return self._update
@@ -787,14 +721,19 @@ class MOMPO(OffPolicyAlgorithm):
     @classmethod
     def preset(cls: type[SelfMOMPO], name: str, policy: str | type[MOMPOPolicy], env: GymEnv | str,
                env_kwargs: dict[str, Any] | None = None, **overrides: Any) -> SelfMOMPO:  # fmt: skip
-        """A MOMPO built from a named configuration (:data:`mompo_sb3.presets.PRESETS`).
+        """This class built from a named configuration (:data:`mompo_sb3.presets.PRESETS`) of this class.
 
         ``overrides`` replace the preset's keyword arguments (``policy_kwargs`` is merged key by
         key). If ``env`` is a suite id (``mompo/...``), it is made with the preset's env options
         (e.g. ``action_repeat``) updated by ``env_kwargs``; otherwise ``env_kwargs`` is refused.
+        A preset of another class is refused, naming it (:func:`mompo_sb3.presets.make` builds either).
         """
-        from mompo_sb3.presets import build_preset_kwargs
+        from mompo_sb3.presets import build_preset_kwargs, get_preset
 
+        algorithm = get_preset(name).algorithm
+        if algorithm != cls.__name__:
+            raise ValueError(f"preset {name!r} is {algorithm}'s, not {cls.__name__}'s: use {algorithm}.preset({name!r}, "
+                             f"...) or mompo_sb3.presets.make({name!r}, ...)")  # fmt: skip
         kwargs, env = build_preset_kwargs(name, env, env_kwargs, overrides)
         return cls(policy, env, **kwargs)
 

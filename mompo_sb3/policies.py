@@ -563,7 +563,7 @@ class MOMPOPolicy(BasePolicy):
         stddev starting at ``init_std``. ``"sac"``: SB3 SAC's heads, PyTorch's default init and
         stddev = exp(log-stddev clipped to [-20, 2]); ``init_std`` and ``min_std`` then go unused.
     :param init_entropy_coef: ``None`` (default): no entropy term. A value > 0: the coefficient
-        alpha of the pathwise step's entropy bonus (set by ``MOMPO(entropy_coef=...)``), kept as
+        alpha of the pathwise step's entropy bonus (set by ``SACWithTeachers(ent_coef=...)``), kept as
         ``log_entropy_coef``; learned (``learn_entropy_coef``, SAC's rule, at the policy's
         learning rate, in its own group of ``dual_optimizer``) or fixed.
     """

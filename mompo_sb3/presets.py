@@ -1,22 +1,24 @@
-"""Named configurations of MOMPO: the paper's, and one per job on the humanoid.
+"""Named configurations: the paper's MOMPO, and one per job on the humanoid.
 
-``MOMPO.preset(NAME, "MlpPolicy", "mompo/humanoid-stand-v0")`` builds the agent and its environment in one
-word; any keyword argument passed beside it wins over the preset's (``policy_kwargs`` merges key by key), and
-a suite id is made with the preset's env options (``action_repeat``).
+``MOMPO.preset(NAME, "MlpPolicy", "mompo/humanoid-stand-v0")`` (or the preset's own class,
+``SACWithTeachers.preset(...)``, or :func:`make` for either) builds the agent and its environment in one
+word; any keyword argument passed beside it wins over the preset's (``policy_kwargs`` merges key by
+key), and a suite id is made with the preset's env options (``action_repeat``).
 
-| preset | for | what it is |
-|---|---|---|
-| ``paper`` | the paper's experiments | MOMPO's defaults: the paper's appendix |
-| ``humanoid-teachers`` | composing teachers on the humanoid (the humanoid figures' agent) | MO-MPO's own step: every objective, the task's included, through its E-step with its own bound (a pathwise term inside the task's share), trust regions against the Polyak target policy, no entropy term; on ``humanoid-sac``'s networks and budget |
-| ``humanoid-sac`` | learning the humanoid from scratch on two CPU cores | SAC's task step inside MOMPO (two scalar critics on a SimBa-style residual encoder, the pathwise soft step alone, learned entropy, the current policy's samples; rewards scaled by the buffer's mean), teachers through MO-MPO's E-step and weighted fit; action repeat 2, one update per agent step, fp32 |
+| preset | class | for | what it is |
+|---|---|---|---|
+| ``paper`` | ``MOMPO`` | the paper's experiments | MOMPO's defaults: the paper's appendix |
+| ``humanoid-teachers`` | ``MOMPO`` | composing teachers on the humanoid (the humanoid figures' agent) | MO-MPO's own step: every objective, the task's included, through its E-step with its own bound (a pathwise term inside the task's share), trust regions against the Polyak target policy, no entropy term; on ``humanoid-sac``'s networks and budget |
+| ``humanoid-sac`` | ``SACWithTeachers`` | learning the humanoid from scratch on two CPU cores | SAC's update (two scalar critics on a SimBa-style residual encoder, learned entropy; rewards scaled by the buffer's mean), teachers through MO-MPO's E-step and weighted fit; action repeat 2, one update per agent step, fp32 |
 
 What each reaches, with its command and interval: RESULTS.md (rows of the humanoid); what each lever does:
-``docs/humanoid.md``; the update's cost: ``docs/benchmarks.md``. The SAC-step presets keep fp32 critics: with
+``docs/humanoid.md``; the update's cost: ``docs/benchmarks.md``. The humanoid presets keep fp32 critics: with
 bf16 critics the humanoid stayed at the reward floor.
 
-Earlier names (``small-budget``, ``small-budget-sac``, ``small-budget-simba*``) are retired: each still builds
-the configuration it named, so that the shipped teachers' recorded training commands reproduce, with a
-``FutureWarning`` (once per name) naming the preset to use instead (:data:`RETIRED_PRESETS`).
+Earlier names (``small-budget``, ``small-budget-sac``, ``small-budget-simba*``) are retired and warn once
+(``FutureWarning``), naming the preset to use instead (:data:`RETIRED_PRESETS`). ``small-budget`` still builds
+the MOMPO it named; the ``small-budget-sac*`` names named MOMPO with SAC's task step, which is
+:class:`~mompo_sb3.SACWithTeachers` now, and build that class with the networks and budget they named.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ class Preset:
     :param env_kwargs: options of the suite's environments (``mompo/...`` ids) the preset expects.
     :param fit_support: set ``v_min=0, v_max=action_repeat / (1 - gamma)`` from the suite's
         rewards in [0, 1] per control step (other envs must be given ``v_min``/``v_max``).
+    :param algorithm: the class whose keyword arguments ``kwargs`` are.
     """
 
     name: str
@@ -44,6 +47,12 @@ class Preset:
     kwargs: Mapping[str, Any] = field(default_factory=dict)
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     fit_support: bool = False
+    algorithm: str = "MOMPO"  # the class it builds: "MOMPO" or "SACWithTeachers"
+
+    def algorithm_class(self) -> type:
+        import mompo_sb3
+
+        return getattr(mompo_sb3, self.algorithm)
 
 
 _SMALL_BUDGET_KWARGS: dict[str, Any] = {
@@ -59,7 +68,8 @@ _SMALL_BUDGET_KWARGS: dict[str, Any] = {
     "learning_starts": 5000,
     **FAST_OPTIONS,
 }
-#: SAC's update inside MOMPO, over ``small-budget`` (``small-budget-sac``)
+#: SAC's update, over ``small-budget`` (``small-budget-sac``): written as the keywords of MOMPO's former SAC task
+#: step, which :func:`sac_kwargs` turns into SACWithTeachers'
 SAC_UPDATE_KWARGS: dict[str, Any] = {
     "learning_rate": 3e-4,
     "n_steps": 1,
@@ -173,36 +183,65 @@ _add_preset_on(
     REWARD_SCALE_KWARGS,
 )
 
-#: MO-MPO's own step on the humanoid, over ``small-budget-simba-narrow-e2-rscale`` (``humanoid-teachers``): the task
-#: objective back in the E-step's weighted fit with its own bound, the pathwise term inside that step (its share set
+#: MOMPO keywords of the former SAC task step -> SACWithTeachers' names for them
+_SAC_NAMES = {"entropy_coef": "ent_coef", "target_update_period": "target_update_interval"}
+#: MOMPO keywords without a part in SAC's update (its task objective has no E-step, bound, trust region or
+#: categorical support; its critics run eager and fp32 unless ``bf16_critic``)
+_MOMPO_ONLY = ("epsilon", "epsilon_mean", "epsilon_stddev", "reparam_weight", "soft_target", "task_fit",
+               "bootstrap_policy", "trust_region_policy", "action_penalty_epsilon", "n_atoms", "v_min", "v_max",
+               "bf16_target", "compile_target", "compile_update")  # fmt: skip
+#: the former SAC task step's options, which MOMPO no longer has
+_SAC_STEP_OPTIONS = ("entropy_coef", "target_entropy", "soft_target", "task_fit")
+
+
+def sac_kwargs(former: Mapping[str, Any]) -> dict[str, Any]:
+    """SACWithTeachers' keyword arguments for a configuration written for MOMPO's former SAC task step
+    (``entropy_coef``, ``task_fit=False``, ...): the same networks, budget, replay and reward scaling, with the
+    gradient clipping at MOMPO's default (40) where it gave none."""
+    kwargs = {_SAC_NAMES.get(k, k): v for k, v in former.items() if k not in _MOMPO_ONLY and k != "policy_kwargs"}
+    kwargs.setdefault("max_grad_norm", 40.0)
+    kwargs["policy_kwargs"] = {k: v for k, v in former.get("policy_kwargs", {}).items() if k != "atom_spacing"}
+    return kwargs
+
+
+#: MO-MPO's own step on the humanoid, over ``humanoid-sac``'s networks and budget (``humanoid-teachers``): the task
+#: objective in the E-step's weighted fit with its own bound, the pathwise term inside that step (its share set
 #: by the task's temperature), no entropy term, E-step samples of the current policy with the trust regions bounding
 #: the KL from the Polyak target policy, and 8 action samples.
 MOMPO_STEP_KWARGS: dict[str, Any] = {
-    "task_fit": True,
     "reparam_weight": 1.0,
-    "entropy_coef": None,
-    "soft_target": False,
     "bootstrap_policy": "online",
     "trust_region_policy": "target",
     "epsilon_mean": 0.05,
     "epsilon_stddev": 1e-3,
     "n_action_samples": 8,
 }
+_HUMANOID_SAC_FORMER = _DEFINITIONS["small-budget-simba-narrow-e2-rscale"]
+_HUMANOID_TEACHERS_KWARGS = on_top(
+    {k: v for k, v in _HUMANOID_SAC_FORMER.kwargs.items() if k not in _SAC_STEP_OPTIONS}, MOMPO_STEP_KWARGS
+)
+# The former SAC-step names build SACWithTeachers from here on.
+for _name in ("small-budget-sac", "small-budget-simba", "small-budget-simba-narrow", "small-budget-simba-narrow-e2",
+              "small-budget-simba-narrow-e2-rscale"):  # fmt: skip
+    _former = _DEFINITIONS[_name]
+    _DEFINITIONS[_name] = Preset(_name, _former.description, kwargs=sac_kwargs(_former.kwargs),
+                                 env_kwargs=_former.env_kwargs, algorithm="SACWithTeachers")  # fmt: skip
 _DEFINITIONS["humanoid-sac"] = Preset(
     "humanoid-sac",
-    "Learning the humanoid from scratch: SAC's task step inside MOMPO (two scalar critics on a SimBa-style residual "
-    "encoder of width 128, the pathwise soft step, learned entropy, the current policy's samples, rewards scaled by "
-    "the buffer's mean absolute reward), teachers through MO-MPO's E-step; action repeat 2, one update per agent step.",
+    "Learning the humanoid from scratch: SACWithTeachers (SAC's update: two scalar critics on a SimBa-style residual "
+    "encoder of width 128, learned entropy, rewards scaled by the buffer's mean absolute reward; teachers through "
+    "MO-MPO's E-step), action repeat 2, one update per agent step.",
     kwargs=_DEFINITIONS["small-budget-simba-narrow-e2-rscale"].kwargs,
-    env_kwargs=_DEFINITIONS["small-budget-simba-narrow-e2-rscale"].env_kwargs,
+    env_kwargs=_HUMANOID_SAC_FORMER.env_kwargs,
+    algorithm="SACWithTeachers",
 )
-_add_preset_on(
-    "humanoid-sac",
+_DEFINITIONS["humanoid-teachers"] = Preset(
     "humanoid-teachers",
     "MO-MPO composing teachers on the humanoid: every objective (the task's included) through its own E-step and "
     "bound, the M-step's trust regions against the Polyak target policy, a pathwise task term inside the step, "
     "on humanoid-sac's networks, critic and budget.",
-    MOMPO_STEP_KWARGS,
+    kwargs=_HUMANOID_TEACHERS_KWARGS,
+    env_kwargs=_HUMANOID_SAC_FORMER.env_kwargs,
 )
 
 #: The presets to choose from.
@@ -235,13 +274,20 @@ def get_preset(name: str) -> Preset:
             same = preset.kwargs == PRESETS[instead].kwargs and preset.env_kwargs == PRESETS[instead].env_kwargs
             warnings.warn(
                 f"MOMPO preset {name!r} is retired: it is {instead!r} under its old name" if same else
-                f"MOMPO preset {name!r} is retired (kept to reproduce the runs that used it); use {instead!r}",
+                f"MOMPO preset {name!r} is retired (kept to reproduce the runs that used it; it builds "
+                f"{preset.algorithm}); use {instead!r}",
                 FutureWarning, stacklevel=3,
             )  # fmt: skip
         return preset
     if not isinstance(name, str) or name not in PRESETS:
         raise ValueError(f"unknown MOMPO preset {name!r}; known presets: {sorted(PRESETS)}")
     return PRESETS[name]
+
+
+def make(name: str, policy: Any, env: Any, env_kwargs: Mapping[str, Any] | None = None, **overrides: Any):
+    """The agent of a preset, of the preset's own class (``MOMPO`` or ``SACWithTeachers``), with ``overrides``
+    winning (``policy_kwargs`` merged) and a suite id made with the preset's env options."""
+    return get_preset(name).algorithm_class().preset(name, policy, env, env_kwargs=env_kwargs, **overrides)
 
 
 def preset_env_kwargs(name: str | None, env_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -301,12 +347,15 @@ def suite_action_repeat(env: Any) -> int | None:
 
 __all__ = [
     "PRESETS",
+    "RETIRED_PRESETS",
     "MOMPO_STEP_KWARGS",
     "SAC_UPDATE_KWARGS",
     "SIMBA_KWARGS",
     "Preset",
     "build_preset_kwargs",
     "get_preset",
+    "make",
+    "sac_kwargs",
     "preset_env_kwargs",
     "suite_action_repeat",
 ]

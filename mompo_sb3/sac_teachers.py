@@ -105,6 +105,8 @@ class SACWithTeachers(MOMPO):
             isinstance(ent_coef, str) or (isinstance(ent_coef, (int, float)) and ent_coef > 0)
         ):
             raise ValueError(f"ent_coef must be 'auto', 'auto_<initial value>' or a number > 0, got {ent_coef!r}")
+        # the requests, under the names MOMPO's former SAC task step saved them (its zips load here)
+        self.entropy_coef, self.target_entropy = ent_coef, target_entropy
         if max_grad_norm is not None and not (max_grad_norm > 0):
             raise ValueError(f"max_grad_norm must be None or a number > 0, got {max_grad_norm!r}")
         if isinstance(teacher_epsilon, str):
@@ -136,12 +138,7 @@ class SACWithTeachers(MOMPO):
             teacher_epsilon_max=teacher_epsilon_max,
             teacher_objective=teacher_objective,
             n_action_samples=n_action_samples,
-            reparam_weight=1.0,
-            entropy_coef=ent_coef,
-            target_entropy=target_entropy,
             reward_scale=reward_scale,
-            soft_target=True,
-            task_fit=False,
             bootstrap_policy="online",
             warmup_actions=warmup_actions,
             init_temperature=init_temperature,
@@ -161,6 +158,35 @@ class SACWithTeachers(MOMPO):
             device=device,
             _init_setup_model=_init_setup_model,
         )
+
+    def _entropy_setting(self) -> tuple[float, bool, float]:
+        """(initial alpha, learned?, target entropy) from ``ent_coef`` and ``target_entropy``."""
+        value, allowed = self.entropy_coef, "'auto', 'auto_<initial value > 0>' or a finite number > 0"
+        if isinstance(value, str):
+            try:
+                init = 1.0 if value == "auto" else float(value[5:]) if value.startswith("auto_") else math.nan
+            except ValueError:
+                init = math.nan
+            learned = True
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            init, learned = float(value), False
+        else:
+            init, learned = math.nan, False
+        if not (init > 0 and math.isfinite(init)):
+            raise ValueError(f"ent_coef must be {allowed}, got {value!r}")
+        target = self.target_entropy
+        action_dim = int(math.prod(self.action_space.shape or (1,)))
+        if isinstance(target, str) and target == "auto":
+            target_value = -float(action_dim)
+        elif isinstance(target, (int, float)) and not isinstance(target, bool) and math.isfinite(target):
+            target_value = float(target)
+        else:
+            raise ValueError(f"target_entropy must be 'auto' (-dim(A) = {-action_dim}) or a finite number, got {target!r}")
+        return init, learned, target_value
+
+    def _extra_policy_kwargs(self) -> dict[str, Any]:
+        init, learned, _ = self._entropy_setting()
+        return {"init_entropy_coef": init, "learn_entropy_coef": learned}
 
     @property
     def ent_coef(self) -> float:
@@ -192,7 +218,7 @@ class SACWithTeachers(MOMPO):
         zero = th.zeros((), device=mean.device)
         entropy_coef_loss = zero
         if log_alpha.requires_grad:
-            entropy_coef_loss = -(log_alpha * (log_prob.detach() + config.target_entropy)).mean()
+            entropy_coef_loss = -(log_alpha * (log_prob.detach() + self._entropy_setting()[2])).mean()
         # 2. The critics on the soft target.
         with th.no_grad():
             next_features = policy.extract_features(data.next_observations, policy.actor_features_extractor)

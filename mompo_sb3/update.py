@@ -59,13 +59,6 @@ class UpdateConfig:
     bf16_critic: bool
     device_type: str
     reparam_weight: float = 0.0  # beta of the pathwise task term (0: the paper's MO-MPO)
-    #: the pathwise step's entropy bonus ``-alpha log pi`` (``MOMPO(entropy_coef=...)``); alpha from the policy
-    entropy_bonus: bool = False
-    learn_entropy_coef: bool = False
-    target_entropy: float = 0.0  # SAC's rule: alpha moves so that E[-log pi] tracks this
-    soft_target: bool = False  # the task critic learns the soft value (the entropy bonus in its target)
-    #: the task's improved distribution joins the M-step's weighted fit (False: its step is the pathwise one alone)
-    task_fit: bool = True
     #: the N samples at s' are the current policy's (SAC's bootstrap), not the target policy's
     online_bootstrap: bool = False
     #: the M-step's trust regions bound the KL from the target policy even where the samples are the current
@@ -112,9 +105,8 @@ class Losses(NamedTuple):
     temperature_loss: th.Tensor
     epsilon_loss: th.Tensor
     reparam_loss: th.Tensor
-    entropy_coef_loss: th.Tensor  # SAC's loss of the learned entropy coefficient (0 without it)
 
-    def stacked(self) -> th.Tensor:  # [8]
+    def stacked(self) -> th.Tensor:  # [7]
         return th.stack(list(self))
 
 
@@ -125,7 +117,6 @@ def target_distributions(
     rewards: th.Tensor,  # [B, R] n-step returns of the reward objectives
     discounts: th.Tensor,  # [B] gamma^n * (1 - done)
     noise: th.Tensor,  # [N, B, D] standard normal
-    soft_target: bool = False,
     online_bootstrap: bool = False,
     trust_target: bool = False,
 ) -> TargetPass:
@@ -135,11 +126,6 @@ def target_distributions(
     target critic (fp32, or its bf16 form). One set of N samples serves both the bootstrap
     (the mixture of the critic's distributions over the samples) and the E-step, as acme does.
     ``q_values`` holds the R reward objectives only; :func:`target_pass` adds the others.
-
-    ``soft_target`` (``MOMPO(soft_target=True)``, with the entropy bonus): the task's target is SAC's
-    soft one, ``r + gamma^n (Z(s', a') - alpha log pi_old(a'|s'))``, with the bonus taken as its mean over
-    the N samples, ``alpha * H(s')``, ``H = -mean_N log pi_old``: the bootstrap mixture shifted by it
-    (the same mean as SAC's per-sample backup; alpha the current one, detached).
 
     ``online_bootstrap`` (``MOMPO(bootstrap_policy="online")``): the samples, and ``mean_old`` and
     ``stddev_old``, are the current policy's (SAC's bootstrap), not the target policy's; with ``trust_target``
@@ -151,10 +137,6 @@ def target_distributions(
     actions = policy.squash(sampled)  # [N, B, D]
     features = policy.extract_features(next_observations, policy.critic_features_extractor_target)  # [B, F]
     logits = critic_samples(features, actions)  # [N, B, C * R, A] (C critics, member-major; A = 1 scalar critic)
-    if soft_target:  # the task's reward column gains gamma^n * alpha * H(s'), H estimated from the N samples
-        entropy = -policy.action_log_prob(sampled, mean_old, stddev_old).mean(dim=0)  # [B]
-        bonus = discounts * policy.log_entropy_coef.detach().exp() * entropy  # [B]
-        rewards = th.cat([rewards[:, :1] + bonus.unsqueeze(-1), rewards[:, 1:]], dim=1)
     n_critics = policy.n_critics
     if policy.scalar_critic:  # per sample and objective, the lowest member's Q (clipped double Q)
         q_lowest = logits[..., 0].float().view(*logits.shape[:2], n_critics, -1).min(dim=2).values  # [N, B, R]
@@ -221,13 +203,10 @@ def estep(
     The combined weights are the sum of the q_k. With learned bounds, their learning signal is
     the task value of the combined improved distribution (:func:`learned_epsilon_objective`).
     """
-    # Without the task's fit (``task_fit=False``) the weights leave out q_task (objective 0, a fixed bound);
-    # its temperature still learns, and scales the pathwise step.
-    skip = 0 if config.task_fit else 1
     if not config.has_learned_bounds:
         fixed = temperature_dual(q_values, temperatures, config.epsilons)
         zero = th.zeros((), device=q_values.device)
-        return EStep(fixed.weights[skip:].sum(dim=0), fixed.temperature_loss, zero, temperatures.detach(),
+        return EStep(fixed.weights.sum(dim=0), fixed.temperature_loss, zero, temperatures.detach(),
                      fixed.kl / config.epsilons, config.epsilons[config.learned_index])  # fmt: skip
     if epsilon_head is None:
         raise ValueError("objectives with learned bounds need the policy's epsilon head")
@@ -235,8 +214,7 @@ def estep(
     fixed = temperature_dual(q_values[fixed_index], temperatures[fixed_index], config.epsilons[fixed_index])
     learned = learned_epsilon_estep(q_values[learned_index], epsilon_head())
     fixed_weights = fixed.weights.sum(dim=0)  # [N, B]
-    fitted = fixed_weights if config.task_fit else fixed.weights[1:].sum(dim=0)  # [N, B]
-    weights = fitted + learned.weights.detach().sum(dim=0)  # [N, B]
+    weights = fixed_weights + learned.weights.detach().sum(dim=0)  # [N, B]
     epsilon_loss = -learned_epsilon_objective(learned.weights, fixed_weights, q_values[0], config.n_objectives)
     all_temperatures = temperatures.detach().clone()
     all_temperatures[learned_index] = learned.temperatures.mean(dim=1)
@@ -250,7 +228,7 @@ def estep(
 
 
 def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor, temperatures: th.Tensor,
-                  config: UpdateConfig) -> tuple[th.Tensor, th.Tensor | None]:  # fmt: skip
+                  config: UpdateConfig) -> th.Tensor:  # fmt: skip
     """``-beta * mean_B Q_task(s', mu + sigma * eps) / eta_task``: the pathwise estimate of the task's M-step gradient.
 
     The M-step's weighted likelihood of ``q_task ∝ pi_old exp(Q / eta)`` has, for small steps, the
@@ -262,16 +240,6 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
     the policy only: the online critic is evaluated with detached weights and features.
 
     ``temperatures`` is the E-step's ``[K]`` (detached here; the task's is the first).
-
-    With ``config.task_fit`` False (the task's weighted fit off), this is the task's whole policy
-    step, and its scale is the reward's: ``-beta * mean_B (Q_task - alpha log pi)``, SAC's actor
-    loss.
-
-    With ``config.entropy_bonus`` the task's value is SAC's soft one, ``Q_task - alpha log pi(a|s')``
-    (alpha = ``exp(policy.log_entropy_coef)``, in the critic's units, detached here; ``log pi`` of the
-    squashed action with tanh policies, :meth:`MOMPOPolicy.action_log_prob`): the bonus keeps the
-    policy's means off the tanh's flat ends and its stddev from shrinking faster than the critic
-    learns. Returns (loss, the sample's ``log pi`` [B] or None without the bonus).
     """
     with th.no_grad():
         features = policy.extract_features(next_observations, policy.critic_features_extractor)  # [B, F]
@@ -282,14 +250,7 @@ def pathwise_step(policy, next_observations, mean: th.Tensor, stddev: th.Tensor,
         logits = th.func.functional_call(policy.critic, weights, (features, actions))  # [B, R, A]
     temperatures = temperatures.detach().reshape(-1)  # [K] (a scalar: the task's alone)
     q_task = policy.lowest_q(logits)  # [B]: the lowest member's task Q, as SAC's actor
-    log_prob = None
-    if config.entropy_bonus:
-        log_prob = policy.action_log_prob(samples, mean, stddev)  # [B]
-        q_task = q_task - policy.log_entropy_coef.detach().exp() * log_prob
-    value = q_task / temperatures[0]  # [B]
-    if not config.task_fit:  # the task's whole step: SAC's actor loss in reward units
-        value = value * temperatures[0]
-    return -config.reparam_weight * value.mean(), log_prob
+    return -config.reparam_weight * (q_task / temperatures[0]).mean()
 
 
 def update_losses(policy, observations, actions: th.Tensor, next_observations, target: TargetPass,
@@ -297,8 +258,7 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
     """The update's losses and its statistics (no gradient) on one batch, given its :class:`TargetPass`.
 
     Statistics: scalars ``kl_mean``, ``kl_stddev``, ``alpha_mean``, ``alpha_stddev``,
-    ``policy_stddev`` (batch and dimension means), with the entropy bonus ``entropy`` and
-    ``entropy_coef``, and the vectors of :data:`PER_OBJECTIVE_STATS` ([K]) and
+    ``policy_stddev`` (batch and dimension means), and the vectors of :data:`PER_OBJECTIVE_STATS` ([K]) and
     :data:`PER_LEARNED_STATS` ([L]).
     """
     # Critic: cross-entropy of the online critic against the projected target.
@@ -326,13 +286,11 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
         config.epsilon_mean, config.epsilon_stddev, target.reference,
     )  # fmt: skip
     zero = th.zeros((), device=critic_loss.device)
-    reparam_loss, entropy_coef_loss, log_prob = zero, zero, None
+    reparam_loss = zero
     if config.reparam_weight > 0:
-        reparam_loss, log_prob = pathwise_step(policy, next_observations, mean, stddev, e.temperatures, config)
-    if log_prob is not None and config.learn_entropy_coef:  # SAC's: alpha grows when the entropy is below target
-        entropy_coef_loss = -(policy.log_entropy_coef * (log_prob.detach() + config.target_entropy)).mean()
+        reparam_loss = pathwise_step(policy, next_observations, mean, stddev, e.temperatures, config)
     losses = Losses(critic_loss, mstep.policy_loss, mstep.kl_penalty, mstep.alpha_loss, e.temperature_loss,
-                    e.epsilon_loss, reparam_loss, entropy_coef_loss)  # fmt: skip
+                    e.epsilon_loss, reparam_loss)  # fmt: skip
     stats = {
         "kl_mean": mstep.kl_mean.detach().mean(),
         "kl_stddev": mstep.kl_stddev.detach().mean(),
@@ -344,9 +302,6 @@ def update_losses(policy, observations, actions: th.Tensor, next_observations, t
         "q_mean": target.q_values.mean(dim=(1, 2)),
         "epsilon": e.learned_bounds,
     }
-    if log_prob is not None:
-        stats["entropy"] = -log_prob.detach().mean()  # of the pathwise sample (normalised, squashed units)
-        stats["entropy_coef"] = policy.log_entropy_coef.detach().exp()
     return losses, stats
 
 

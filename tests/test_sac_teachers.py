@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -105,19 +106,25 @@ def test_a_teacher_pulls_the_policy_toward_it_and_its_bound_is_named(tmp_path):
         SACWithTeachers("MlpPolicy", "Pendulum-v1", ent_coef=-1)
 
 
-def test_a_model_saved_with_mompos_sac_step_loads_as_sac_with_teachers(tmp_path):
-    """The shipped humanoid teachers were trained by MOMPO with SAC's task step; such a zip loads here too."""
-    old = MOMPO("MlpPolicy", "Pendulum-v1", learning_starts=64, batch_size=32, seed=0, action_penalty_epsilon=None,
-                reparam_weight=1.0, task_fit=False, entropy_coef="auto", soft_target=True, bootstrap_policy="online",
-                policy_kwargs={"squash_actions": True, "critic_type": "scalar", "n_critics": 2, "torso": "relu",
-                               "actor_heads": "sac"})  # fmt: skip
-    old.learn(100)
-    old.save(tmp_path / "old.zip")
-    loaded = SACWithTeachers.load(tmp_path / "old.zip", env="Pendulum-v1")
-    obs = np.zeros((1, 3), dtype=np.float32)
-    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], old.predict(obs, deterministic=True)[0])
+#: a Pendulum model saved by mompo-sb3 0.2.0's MOMPO with SAC's task step (entropy_coef="auto", task_fit=False,
+#: soft_target=True; 32x32 networks, 100 steps, seed 0), and what it predicted when saved
+OLD_SAC_STEP_ZIP = Path(__file__).parent / "data" / "mompo-0.2-sac-step-pendulum.zip"
+OLD_SAC_STEP_PREDICTION = ([[0.5, -0.5, 0.1]], -0.0169832706451416)
+
+
+def test_a_model_saved_with_mompos_former_sac_step_loads_as_sac_with_teachers():
+    """MOMPO's former SAC task step (which trained the shipped humanoid teachers) is SACWithTeachers now: its zips
+    load here, act as they did and train on; MOMPO.load refuses them, naming this class."""
+    loaded = SACWithTeachers.load(OLD_SAC_STEP_ZIP, env="Pendulum-v1", buffer_size=1000)
+    assert type(loaded) is SACWithTeachers and loaded.policy.log_entropy_coef is not None
+    obs, action = OLD_SAC_STEP_PREDICTION
+    assert loaded.predict(np.asarray(obs, dtype=np.float32), deterministic=True)[0][0, 0] == pytest.approx(action, abs=1e-6)
+    before = loaded._n_updates
+    loaded.learning_starts = 0
     loaded.learn(50, reset_num_timesteps=False)
-    assert loaded._n_updates > old._n_updates
+    assert loaded._n_updates > before
+    with pytest.raises(ValueError, match="saved by MOMPO with SAC's task step.*SACWithTeachers.load"):
+        MOMPO.load(OLD_SAC_STEP_ZIP, env="Pendulum-v1")
 
 
 @pytest.mark.slow

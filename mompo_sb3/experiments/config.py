@@ -304,12 +304,22 @@ def _env_keywords(env_id: str) -> set[str]:
     return names
 
 
+def agent_class(setting: Setting) -> type:
+    """The class of a setting's agent other than SB3's SAC: its preset's (MOMPO or SACWithTeachers), else MOMPO."""
+    if setting.preset is not None:
+        from mompo_sb3.presets import get_preset
+
+        return get_preset(setting.preset).algorithm_class()
+    from mompo_sb3.mompo import MOMPO
+
+    return MOMPO
+
+
 def validate(trials: Sequence[Trial], check_teachers: bool = True) -> None:
     """Every check that can fail before training: env ids and keywords, agent keywords, presets, teachers.
 
     Raises :class:`ConfigError` naming the value and what is allowed.
     """
-    from mompo_sb3.mompo import MOMPO
     from mompo_sb3.presets import PRESETS, RETIRED_PRESETS
 
     seen: set[str] = set()
@@ -335,10 +345,11 @@ def validate(trials: Sequence[Trial], check_teachers: bool = True) -> None:
             if s.teachers or s.preset:
                 raise ConfigError(f"setting {s.label!r}: SAC takes no teachers and no MOMPO preset")
         else:
-            agent_names, _ = _keywords(MOMPO.__init__)
+            agent_names, _ = _keywords(agent_class(s).__init__)
         unknown = sorted(set(s.agent) - agent_names)
         if unknown:
-            raise ConfigError(f"setting {s.label!r}: {s.algo} has no keyword(s) {unknown}")
+            name = s.algo if s.algo == "sac" else agent_class(s).__name__
+            raise ConfigError(f"setting {s.label!r}: {name} has no keyword(s) {unknown}")
         eps = s.teacher_epsilon
         if isinstance(eps, str):
             if eps != "learned":

@@ -41,8 +41,8 @@ STAND_THEN_WALK = TeacherSpec(
 #: humanoid here; 8 samples of the policy per state.
 HUMANOID_PRESET = "humanoid-teachers"
 HUMANOID_AGENT: dict = {}
-#: The reference of the stand figure: the SAC-step preset (the task's step SAC's, the teacher's MO-MPO's weighted fit),
-#: with the humanoid agent's 8 samples.
+#: The reference of the stand figure: SACWithTeachers' preset (the task's step SAC's, the teacher's MO-MPO's weighted
+#: fit), with the humanoid agent's 8 samples.
 HYBRID_PRESET = "humanoid-sac"
 #: Humanoid trials run for hours (~1,000 s per 50k control steps per 1-thread trial on 2 cores): each checkpoints
 #: at every evaluation, and a killed one resumes from there when run again.
@@ -286,8 +286,8 @@ _add(
         "env steps.",
         settings=(
             Setting("MOMPO small-budget", "mompo/humanoid-stand-v0", preset="small-budget", agent=HUMANOID_RECIPE),
-            # SAC's critic, networks, bootstrap and task step inside MOMPO, the same budget
-            Setting("MOMPO small-budget-sac", "mompo/humanoid-stand-v0", preset="small-budget-sac"),
+            # SAC's update (SACWithTeachers) on the same networks and budget
+            Setting("SACWithTeachers small-budget-sac", "mompo/humanoid-stand-v0", preset="small-budget-sac"),
             Setting("SAC (SB3 defaults)", "mompo/humanoid-stand-v0", algo="sac"),
             # SAC at MOMPO's update budget (action repeat 2, one update per 2 agent steps): what fits in 2 hours
             # here (SB3's defaults, one update per control step, take ~4x as many updates: ~6 hours for 1M steps)

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from mompo_sb3.evaluation import run_episodes
-from mompo_sb3.experiments.config import Setting, Trial
+from mompo_sb3.experiments.config import Setting, Trial, agent_class
 from mompo_sb3.experiments.teachers import build_teacher
 from mompo_sb3.presets import preset_env_kwargs, suite_action_repeat
 
@@ -53,21 +53,23 @@ def make_env(setting: Setting):
 
 
 def build_agent(setting: Setting, seed: int, env, cache_dir: Path | None):
-    """The agent of a setting (MOMPO, from a preset or not, or SB3's SAC)."""
+    """The agent of a setting (MOMPO or SACWithTeachers, from a preset or not, or SB3's SAC)."""
     if setting.algo == "sac":
         from stable_baselines3 import SAC
 
         return SAC("MlpPolicy", env, seed=seed, **dict(setting.agent))
-    from mompo_sb3.mompo import MOMPO
-
-    kwargs: dict[str, Any] = {"epsilon": setting.epsilon_task, **dict(setting.agent)}
+    cls = agent_class(setting)
+    kwargs: dict[str, Any] = dict(setting.agent)
+    if cls.__name__ == "MOMPO":  # SACWithTeachers' task step has no bound
+        kwargs = {"epsilon": setting.epsilon_task, **kwargs}
     if setting.teachers:
         kwargs["teachers"] = {spec.name: build_teacher(spec, cache_dir) for spec in setting.teachers}
         eps = setting.teacher_epsilon
         kwargs["teacher_epsilon"] = list(eps) if isinstance(eps, tuple | list) else eps
     if setting.preset is not None:
-        return MOMPO.preset(setting.preset, "MlpPolicy", env, seed=seed, **kwargs)
-    return MOMPO("MlpPolicy", env, seed=seed, **kwargs)
+        return cls.preset(setting.preset, "MlpPolicy", env, seed=seed, **kwargs)
+    return cls("MlpPolicy", env, seed=seed, **kwargs)
+
 
 
 def load_agent(setting: Setting, path: Path, env, force_reset: bool = True):
@@ -77,9 +79,7 @@ def load_agent(setting: Setting, path: Path, env, force_reset: bool = True):
         from stable_baselines3 import SAC
 
         return SAC.load(path, env=env, force_reset=force_reset)
-    from mompo_sb3.mompo import MOMPO
-
-    return MOMPO.load(path, env=env, force_reset=force_reset)
+    return agent_class(setting).load(path, env=env, force_reset=force_reset)
 
 
 def _diag_gaussian_kl(mu_p, std_p, mu_q, std_q) -> np.ndarray:  # KL(p || q) per state, summed over dimensions
