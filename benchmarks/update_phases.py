@@ -8,8 +8,8 @@ clamp, the statistics and the logger's record). Each phase is the median over th
 ``sum`` their sum, ``update`` the median whole update measured without the timers in the same
 process, alternating with the timed rounds: ``sum`` against ``update`` shows the timers' own cost.
 
-    python benchmarks/update_phases.py --variant small-budget-sac --threads 2
-    python benchmarks/update_phases.py --variant small-budget-sac --threads 2 --eager   # no torch.compile
+    python benchmarks/update_phases.py --variant humanoid-teachers --threads 2
+    python benchmarks/update_phases.py --variant humanoid-teachers --threads 2 --eager   # no torch.compile
 
 A diagnostic, not a target: ``benchmarks/update_speed.py`` measures the update against SAC.
 """
@@ -36,7 +36,6 @@ from mompo_sb3.runtime import tune_allocator  # noqa: E402
 #: the presets' updates, and the finished investigations' (as update_speed.py builds them: over "small-budget")
 VARIANTS = {
     "humanoid-teachers": dict(PRESETS["humanoid-teachers"].kwargs),
-    "humanoid-sac": dict(PRESETS["humanoid-sac"].kwargs),
     "small-budget": {},
     **update_speed.run_variants(),
 }
@@ -45,7 +44,7 @@ PHASES = ("sample", "target pass", "losses forward", "backward", "clip", "optimi
 
 @dataclasses.dataclass
 class Args:
-    variant: str = dataclasses.field(default="humanoid-sac", metadata={"choices": sorted(VARIANTS)})
+    variant: str = dataclasses.field(default="humanoid-teachers", metadata={"choices": sorted(VARIANTS)})
     threads: int = 2
     updates: int = dataclasses.field(default=30, metadata={"help": "updates per round"})
     rounds: int = 6

@@ -53,7 +53,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import SAC
 
-from mompo_sb3 import MOMPO, ValueObjective, cli
+from mompo_sb3 import MOMPO, SACWithTeachers, ValueObjective, cli
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
 from mompo_sb3.presets import PRESETS
@@ -149,6 +149,16 @@ class Args:
     )
 
 
+def build_variant(name: str, env, common: dict, presets: dict, settings: dict):
+    """A variant's model: ``humanoid-sac`` is its preset (SACWithTeachers); the other presets' and the
+    investigations' keywords go over ``MOMPO.preset("small-budget")``; the speed settings over MOMPO's defaults."""
+    if name == "humanoid-sac":
+        return SACWithTeachers.preset("humanoid-sac", "MlpPolicy", env, **common)
+    if name in presets:
+        return MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **{**common, **presets[name]})
+    return MOMPO("MlpPolicy", env, **common, **settings[name])
+
+
 #: Appended to a variant's name: that variant with torch's ReLU modules (see the module docstring).
 TORCH_RELU = "-torch-relu"
 
@@ -181,12 +191,7 @@ def main() -> None:
     objectives = [FrozenGaussianObjective()] if args.teacher else []
     common = dict(buffer_size=20_000, value_objectives=objectives, n_steps=1, seed=0,
                   tune_allocator=args.allocator == "tuned")  # fmt: skip
-    variants = {
-        name: MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **{**common, **presets[base[name]]})
-        if base[name] in presets
-        else MOMPO("MlpPolicy", env, **common, **settings[base[name]])
-        for name in names
-    }
+    variants = {name: build_variant(base[name], env, common, presets, settings) for name in names}
     for name, model in variants.items():
         if name.endswith(TORCH_RELU):
             use_torch_relu(model.policy)
@@ -212,8 +217,8 @@ def main() -> None:
         f"native bf16: {'yes' if native_bf16('cpu') else 'no (bf16 emulated)'} "
         f"({args.rounds} rounds x {args.updates} updates; ms: median; ratio: median of paired ratios [min, max])"
     )
-    print(f"{'update':<24}{'ms/update':>10}{'ratio vs SAC':>14}")
-    print(f"{'SAC':<24}{1000 * statistics.median(sac_times):>10.1f}{1.0:>13.2f}x")
+    print(f"{'update':<28}{'ms/update':>10}{'ratio vs SAC':>14}")
+    print(f"{'SAC':<28}{1000 * statistics.median(sac_times):>10.1f}{1.0:>13.2f}x")
     for name in variants:
         ratio = statistics.median(ratios[name])
         mark = "ok" if ratio <= args.target else f"above target {args.target}x"
@@ -221,7 +226,8 @@ def main() -> None:
         ms = 1000 * statistics.median(times[name])
         if args.target_ms is not None:
             mark += f"; {ms:.1f} ms {'<=' if ms <= args.target_ms else '>'} {args.target_ms:g} ms target"
-        print(f"{'MOMPO ' + name:<24}{ms:>10.1f}{ratio:>13.2f}x {spread:>13}  {mark}")
+        label = f"{'SACWithTeachers' if isinstance(variants[name], SACWithTeachers) else 'MOMPO'} {name}"
+        print(f"{label:<28}{ms:>10.1f}{ratio:>13.2f}x {spread:>13}  {mark}")
 
 
 if __name__ == "__main__":

@@ -26,9 +26,12 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mompo_sb3.runtime import FAST_OPTIONS
+
+if TYPE_CHECKING:
+    from mompo_sb3.mompo import MOMPO
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,8 @@ class Preset:
     fit_support: bool = False
     algorithm: str = "MOMPO"  # the class it builds: "MOMPO" or "SACWithTeachers"
 
-    def algorithm_class(self) -> type:
+    def algorithm_class(self) -> type[MOMPO]:
+        """The class it builds (SACWithTeachers subclasses MOMPO)."""
         import mompo_sb3
 
         return getattr(mompo_sb3, self.algorithm)
@@ -287,7 +291,8 @@ def get_preset(name: str) -> Preset:
 def make(name: str, policy: Any, env: Any, env_kwargs: Mapping[str, Any] | None = None, **overrides: Any):
     """The agent of a preset, of the preset's own class (``MOMPO`` or ``SACWithTeachers``), with ``overrides``
     winning (``policy_kwargs`` merged) and a suite id made with the preset's env options."""
-    return get_preset(name).algorithm_class().preset(name, policy, env, env_kwargs=env_kwargs, **overrides)
+    options = None if env_kwargs is None else dict(env_kwargs)
+    return get_preset(name).algorithm_class().preset(name, policy, env, env_kwargs=options, **overrides)
 
 
 def preset_env_kwargs(name: str | None, env_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:

@@ -13,6 +13,7 @@ from stable_baselines3.common.type_aliases import GymEnv, ReplayBufferSamples, S
 
 from mompo_sb3.losses import DUAL_PARAMETER_FLOOR, mstep_loss, temperature_dual
 from mompo_sb3.mompo import MOMPO, NonFiniteError
+from mompo_sb3.objectives import ValueObjective
 from mompo_sb3.policies import MOMPOPolicy
 from mompo_sb3.update import value_objective_q
 
@@ -51,6 +52,7 @@ class SACWithTeachers(MOMPO):
     :param ent_coef: ``"auto"`` (learned from 1.0, SAC's default), ``"auto_<init>"``, or a fixed float > 0.
     :param target_entropy: ``"auto"`` (``-dim(A)``) or a float.
     :param target_update_interval: gradient steps between Polyak updates of the target critics.
+    :param value_objectives: extra :class:`~mompo_sb3.objectives.ValueObjective` (fixed bounds), fitted as teachers are.
     :param teachers, teacher_epsilon, teacher_objective, teacher_epsilon_max: as :class:`~mompo_sb3.MOMPO`'s
         (fixed bounds only; a negative bound moves away from that teacher).
     :param n_action_samples: samples of the current policy per state for the teachers' E-step (>= 2).
@@ -80,6 +82,7 @@ class SACWithTeachers(MOMPO):
         ent_coef: str | float = "auto",
         target_update_interval: int = 1,
         target_entropy: str | float = "auto",
+        value_objectives: Sequence[ValueObjective] = (),
         teachers: Sequence[Any] | Mapping[str, Any] = (),
         teacher_epsilon: float | Sequence[float] = 0.1,
         teacher_epsilon_max: float = 1.0,
@@ -133,6 +136,7 @@ class SACWithTeachers(MOMPO):
             # the task objective is the critic's reward head; its bound and temperature take no part in the step
             epsilon=0.1,
             action_penalty_epsilon=None,
+            value_objectives=value_objectives,
             teachers=teachers,
             teacher_epsilon=teacher_epsilon,
             teacher_epsilon_max=teacher_epsilon_max,

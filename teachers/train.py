@@ -6,7 +6,8 @@
     nohup python -m mompo_teachers.train humanoid-stand --preset small-budget --steps 1000000 --threads 2 \
         --eval-freq 50000 --slim > runs/stand.log 2>&1 &                               # ~1.5-2 h on 2 cores
 
-With ``--preset`` the agent is ``MOMPO.preset(NAME, ...)`` and the envs take the preset's options
+With ``--preset`` the agent is the preset's class built by ``.preset(NAME, ...)`` (MOMPO, or SACWithTeachers
+for ``humanoid-sac``) and the envs take the preset's options
 (``action_repeat``); ``--steps``, ``--eval-freq`` and ``--checkpoint-freq`` then count control steps
 (dm_control's env steps), and each evaluation appends a row to ``runs/TASK-sSEED/eval.csv``:
 control steps, agent steps, updates, wall clock, the deterministic return (mean, std over
@@ -48,7 +49,7 @@ import mompo_envs  # noqa: F401
 from mompo_envs import check_action_repeat
 from mompo_sb3 import MOMPO
 from mompo_sb3.evaluation import run_episodes
-from mompo_sb3.presets import preset_env_kwargs
+from mompo_sb3.presets import get_preset, preset_env_kwargs
 from mompo_sb3.runtime import FAST_OPTIONS, resolve_bf16
 
 
@@ -401,6 +402,9 @@ def main(argv: list[str] | None = None) -> dict:
     if args.name is not None and (not args.name or "/" in args.name or args.name.startswith(".")):
         parser.error(f"--name must be a plain file name, got {args.name!r}")
     algo_class: type[OffPolicyAlgorithm] = SAC if args.algo == "sac" else MOMPO
+    preset_class = None if args.preset is None else get_preset(args.preset).algorithm_class()
+    if args.algo != "sac" and preset_class is not None:  # the preset's class: MOMPO or SACWithTeachers
+        algo_class = preset_class
     name = args.name or args.task
 
     env_id = f"mompo/{args.task}-v0"
@@ -468,7 +472,11 @@ def main(argv: list[str] | None = None) -> dict:
             overrides["v_max"] = args.v_max
         if args.train_freq != parser.get_default("train_freq"):
             overrides["train_freq"] = args.train_freq
-        model = MOMPO.preset(args.preset, "MlpPolicy", env, seed=args.seed, **overrides)
+        try:
+            assert preset_class is not None
+            model = preset_class.preset(args.preset, "MlpPolicy", env, seed=args.seed, **overrides)
+        except TypeError as err:  # a keyword the preset's class does not take
+            parser.error(f"--preset {args.preset} builds {algo_class.__name__}: {err}")
     else:
         hyper = default_hyperparameters(args.task)
         if args.v_max is not None:

@@ -276,7 +276,8 @@ def test_humanoid_figures_build_their_agents_on_mompos_own_step(tmp_path):
             env = make_env(setting)
             model = build_agent(setting, 0, env, tmp_path)
             assert model.n_action_samples == 8 and model.policy.n_critics == 2, trial.variant
-            assert model.task_fit is not hybrid and (model.trust_region_policy == "target") is not hybrid
+            assert (type(model).__name__ == "SACWithTeachers") is hybrid
+            assert hybrid or (model.trust_region_policy, model.reparam_weight) == ("target", 1.0)
             teacher_names = [o.name for o in model.objectives if o.name in {spec.name for spec in setting.teachers}]
             assert len(teacher_names) == len(setting.teachers), (trial.variant, [o.name for o in model.objectives])
             env.close()

@@ -26,7 +26,6 @@ SMALL = {
     "compile_update": False,
     "compile_target": False,
 }
-HYBRID = "small-budget-simba-narrow-e2-rscale"
 
 
 def filled(preset: str, **kwargs) -> MOMPO:
@@ -59,22 +58,19 @@ def max_difference(a: dict[str, th.Tensor], b: dict[str, th.Tensor]) -> float:
     return max(float((a[k] - b[k]).abs().max()) for k in a)
 
 
-def test_the_task_bound_changes_the_update_of_humanoid_teachers_and_not_of_the_sac_step():
+def test_the_task_bound_changes_the_update_of_humanoid_teachers():
     """Three updates from the same weights and batches with epsilon_task 0.01 and 2.0 (from a small temperature,
     so that the task's E-step KL lies between the two): the task's temperature follows its bound, up with one and
-    down with the other, and through the E-step weights and the pathwise term's 1/eta moves the policy. In the
-    SAC-step preset the task's step is in reward units and its bound changes nothing of the policy."""
-    for preset, moves in (("humanoid-teachers", True), (HYBRID, False)):
-        base = filled(preset, epsilon=0.01, init_temperature=1e-3, n_action_samples=8)
-        loose = twin(base, preset, epsilon=2.0, init_temperature=1e-3, n_action_samples=8)
-        tight_actor, loose_actor = train(base, 3), train(loose, 3)
-        temperatures = tuple(float(m.policy.duals.temperatures()[0].detach()) for m in (base, loose))
-        assert temperatures[0] != pytest.approx(temperatures[1], rel=1e-6), (preset, temperatures)
-        difference = max_difference(tight_actor, loose_actor)
-        if moves:
-            assert difference > 1e-6, f"{preset}: epsilon_task did not change the policy's update ({difference})"
-        else:
-            assert difference < 1e-6, f"{preset}: the SAC step's policy depends on epsilon_task ({difference})"
+    down with the other, and through the E-step weights and the pathwise term's 1/eta moves the policy. (In
+    SACWithTeachers, the former SAC-step preset's class, the task's step is in reward units and has no bound.)"""
+    preset = "humanoid-teachers"
+    base = filled(preset, epsilon=0.01, init_temperature=1e-3, n_action_samples=8)
+    loose = twin(base, preset, epsilon=2.0, init_temperature=1e-3, n_action_samples=8)
+    tight_actor, loose_actor = train(base, 3), train(loose, 3)
+    temperatures = tuple(float(m.policy.duals.temperatures()[0].detach()) for m in (base, loose))
+    assert temperatures[0] != pytest.approx(temperatures[1], rel=1e-6), temperatures
+    difference = max_difference(tight_actor, loose_actor)
+    assert difference > 1e-6, f"{preset}: epsilon_task did not change the policy's update ({difference})"
 
 
 def kl_after_updates(model: MOMPO, updates: int) -> tuple[float, float]:
@@ -87,14 +83,14 @@ def kl_after_updates(model: MOMPO, updates: int) -> tuple[float, float]:
 
 def test_the_trust_regions_of_humanoid_teachers_measure_a_lagged_policy():
     """After the first (Polyak) target update the policy differs from its target, and the trust regions' KLs
-    are non-zero; the SAC-step preset measures the sampling policy against itself (KL 0 exactly)."""
+    are non-zero; measured from the sampling (current) policy instead, they are 0 exactly: they bound nothing."""
     model = filled("humanoid-teachers")
     assert PRESETS["humanoid-teachers"].kwargs["trust_region_policy"] == "target"
     kl_mean, kl_stddev = kl_after_updates(model, 5)
     assert kl_mean > 0 and kl_stddev > 0, (kl_mean, kl_stddev)
     assert kl_mean < model.epsilon_mean and kl_stddev < model.epsilon_stddev, (kl_mean, kl_stddev)
-    hybrid = filled(HYBRID)
-    assert kl_after_updates(hybrid, 5) == (0.0, 0.0)
+    unbounded = filled("humanoid-teachers", trust_region_policy="sampling")
+    assert kl_after_updates(unbounded, 5) == (0.0, 0.0)
 
 
 def test_an_unknown_trust_region_policy_is_named():

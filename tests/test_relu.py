@@ -113,16 +113,15 @@ def test_inside_compile_the_backward_reads_the_outputs_sign_not_a_mask():
 
 
 def test_compiled_training_is_the_same_with_torch_relu():
-    """What the change promises for training: the compiled update of the ``small-budget-simba-narrow`` preset (SimBa
+    """What the change promises for training: the compiled update of the ``humanoid-teachers`` preset (SimBa
     block, ReLU actor, the pathwise loss through frozen critic weights) with this ReLU and with torch's ``nn.ReLU``
-    swapped back in gives the same parameters after the same updates (humanoid run 49 repeated run 46's evaluations
-    to the printed digit)."""
+    swapped back in gives the same parameters after the same updates."""
     from mompo_sb3 import MOMPO
 
     def trained(torch_relu: bool) -> dict[str, th.Tensor]:
         th._dynamo.reset()
         model = MOMPO.preset(
-            "small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", v_min=0.0, v_max=200.0, seed=0,
+            "humanoid-teachers", "MlpPolicy", "Pendulum-v1", seed=0,
             learning_starts=64, batch_size=32, buffer_size=1000,
             policy_kwargs={"net_arch": {"pi": [32, 32], "qf": [32]},
                            "critic_encoder": {"width": 16, "blocks": 1, "expansion": 4, "action_input": "encoder"}},

@@ -8,14 +8,14 @@ import pytest
 import torch as th
 from helpers import small_model
 
-from mompo_sb3 import MOMPO
+from mompo_sb3 import MOMPO, SACWithTeachers
 from mompo_sb3.mompo import REWARD_SCALE_FLOOR, REWARD_SCALE_PERIOD
 
 KWARGS = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True, critic_type="scalar")
 
 
 def scalar_model(**kwargs):
-    options = dict(seed=0, action_penalty_epsilon=None, reparam_weight=1.0, entropy_coef="auto", policy_kwargs=KWARGS)
+    options = dict(seed=0, action_penalty_epsilon=None, reparam_weight=1.0, policy_kwargs=KWARGS)
     return small_model(**{**options, **kwargs})
 
 
@@ -111,16 +111,24 @@ def values_in_reward_units(model, data):
             out[name] = policy.critic_values(critic(features, data.actions)) / scale  # [B, C * R]
         temperatures = policy.duals.temperatures()
         out["task_temperature"] = temperatures[0] / scale
-        out["penalty_temperature"] = temperatures[1]
-        out["entropy_coef"] = policy.log_entropy_coef.exp() / scale
+        if len(temperatures) > 1:
+            out["penalty_temperature"] = temperatures[1]
+        if policy.log_entropy_coef is not None:
+            out["entropy_coef"] = policy.log_entropy_coef.exp() / scale
     return out
 
 
-def test_a_new_auto_scale_leaves_every_value_the_same_in_reward_units(monkeypatch):
-    model = scalar_model(reward_scale="auto", action_penalty_epsilon=1e-3,
-                         policy_kwargs={**KWARGS, "n_critics": 2})  # fmt: skip
+@pytest.mark.parametrize("algorithm", ["MOMPO", "SACWithTeachers"])
+def test_a_new_auto_scale_leaves_every_value_the_same_in_reward_units(monkeypatch, algorithm):
+    if algorithm == "MOMPO":
+        model = scalar_model(reward_scale="auto", action_penalty_epsilon=1e-3,
+                             policy_kwargs={**KWARGS, "n_critics": 2})  # fmt: skip
+    else:  # its entropy coefficient is in the critic's units too
+        model = SACWithTeachers("MlpPolicy", "Pendulum-v1", seed=0, reward_scale="auto", learning_starts=64,
+                                batch_size=32, buffer_size=2000, policy_kwargs={"net_arch": {"pi": [32, 32], "qf": [32, 32]}})  # fmt: skip
     model.learn(150)
     no_op_updates(model, monkeypatch)
+    model.tau = 0.0  # SACWithTeachers' Polyak step would move its target otherwise; only the rescale acts
     data = model.replay_buffer.sample(32)
     before = values_in_reward_units(model, data)
     old_scale = model.reward_scales().item()
@@ -129,6 +137,7 @@ def test_a_new_auto_scale_leaves_every_value_the_same_in_reward_units(monkeypatc
     model.train(gradient_steps=1, batch_size=16)
     assert model.reward_scales().item() == pytest.approx(old_scale / 8.0, rel=1e-5)
     after = values_in_reward_units(model, data)
+    assert algorithm == "MOMPO" or "entropy_coef" in before
     for name, value in before.items():
         th.testing.assert_close(after[name], value, rtol=1e-5, atol=1e-6, msg=name)
     assert before["online"].abs().max() > 1e-3  # the comparison is not of zeros

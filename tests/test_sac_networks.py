@@ -1,10 +1,10 @@
 """SAC's networks and bootstrap inside MOMPO: ``policy_kwargs.torso="relu"`` (ReLU MLP torsos),
-``policy_kwargs.actor_heads="sac"`` (a clipped log-stddev head) and ``MOMPO(bootstrap_policy="online")``."""
+``policy_kwargs.actor_heads="sac"`` (a clipped log-stddev head) and ``MOMPO(bootstrap_policy="online")``; the
+presets of SACWithTeachers."""
 
 from __future__ import annotations
 
 import json
-import re
 import zipfile
 from pathlib import Path
 
@@ -13,10 +13,9 @@ import torch as th
 from helpers import small_model, squashed_log_prob
 from torch import nn
 
-from mompo_sb3 import MOMPO, Teacher
+from mompo_sb3 import MOMPO, SACWithTeachers, Teacher
 from mompo_sb3.policies import AutocastCritic, LowPrecisionCritic, ReLU
-from mompo_sb3.presets import RETIRED_PRESETS, build_preset_kwargs
-from mompo_sb3.runtime import native_bf16
+from mompo_sb3.presets import make
 from mompo_sb3.teachers import TeacherLoadError
 from mompo_teachers.train import evaluate
 
@@ -25,7 +24,7 @@ NETS = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), squash_actions=True)
 
 def sac_networks(torso="relu", actor_heads="sac", **kwargs):
     options = dict(
-        seed=0, action_penalty_epsilon=None, reparam_weight=1.0, task_fit=False, entropy_coef="auto", soft_target=True,
+        seed=0, action_penalty_epsilon=None, reparam_weight=1.0,
         policy_kwargs={**NETS, "critic_type": "scalar", "n_critics": 2, "torso": torso, "actor_heads": actor_heads},
     )  # fmt: skip
     return small_model(**{**options, **kwargs})
@@ -179,181 +178,60 @@ def test_bf16_target_of_a_relu_critic_runs_under_autocast_and_matches_fp32():
     th.testing.assert_close(fast, reference, atol=3e-2, rtol=3e-2)
 
 
-def run_script_overrides(name: str) -> dict:
-    """The ``--set`` overrides of a recorded humanoid run's command (docs/results/humanoid-stand/scripts/)."""
-    from mompo_teachers.train import parse_overrides
-
-    script = (Path(__file__).parents[1] / "docs/results/humanoid-stand/scripts" / name).read_text()
-    items = re.findall(r"--set (?:'([^']+)'|(\S+))", script)
-    return parse_overrides([quoted or plain for quoted, plain in items])
-
-
-@pytest.mark.docs
-def test_small_budget_sac_preset_is_run_26s_command():
-    """``small-budget-sac`` is ``small-budget`` with run 26's ``--set`` overrides, up to the categorical support
-    (unused by the scalar critics; the preset does not fit it, so it needs no v_min/v_max outside the suite)."""
-    recorded, _ = build_preset_kwargs("small-budget", "Pendulum-v1", None, {**run_script_overrides("run26.sh"),
-                                                                            "v_min": 0.0, "v_max": 1.0})  # fmt: skip
-    preset, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, {})
-    unused = {"v_min", "v_max"}
-    assert {k: v for k, v in recorded.items() if k not in unused} == preset
-    assert (
-        RETIRED_PRESETS["small-budget-sac"][0].env_kwargs
-        == RETIRED_PRESETS["small-budget"][0].env_kwargs
-        == {"action_repeat": 2}
-    )
-
-
-def _teacher_command(task: str) -> tuple[str, dict]:
-    """The preset and the ``--set`` overrides of a shipped teacher's recorded command (teachers/zoo/<task>.json)."""
-    import json
-    import shlex
-
-    from mompo_teachers.train import parse_overrides
-
-    record = json.loads((Path(__file__).parents[1] / "teachers/zoo" / f"{task}.json").read_text())
-    words = shlex.split(record["command"])
-    assert record["preset"] == words[words.index("--preset") + 1]
-    return record["preset"], parse_overrides([words[i + 1] for i, word in enumerate(words) if word == "--set"])
-
-
-@pytest.mark.docs
-@pytest.mark.parametrize("source", ["run39.sh", "run41.sh", "run42.sh"])
-def test_small_budget_simba_preset_is_runs_39_to_42s_command(source):
-    """``small-budget-simba`` is ``small-budget-sac`` with the ``--set`` overrides of humanoid runs 39, 41 and 42 (run
-    41 trained the stand teacher shipped from the twelfth session to the eighteenth): one word for that configuration."""
-    overrides = run_script_overrides(source)
-    assert overrides  # the recorded command does change the preset
-    recorded, _ = build_preset_kwargs("small-budget-sac", "Pendulum-v1", None, overrides)
-    preset, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, {})
-    assert recorded == preset
-    assert RETIRED_PRESETS["small-budget-simba"][0].env_kwargs == {"action_repeat": 2}
-
-
-@pytest.mark.docs
-@pytest.mark.parametrize("source", ["run46.sh", "humanoid-stand teacher"])
-def test_small_budget_simba_narrow_preset_is_the_stand_teacher_s_command(source):
-    """``small-budget-simba-narrow`` is ``small-budget-simba`` with the ``--set`` overrides of humanoid run 46
-    (run46.sh) and of the shipped stand teacher's recorded command (run 46's model): one word for the configuration
-    that trained it."""
-    if source.endswith("teacher"):
-        base, overrides = _teacher_command("humanoid-stand")
-        assert base == "small-budget-simba"
-    else:
-        overrides = run_script_overrides(source)
-    assert overrides["train_freq"] == 1 and overrides["policy_kwargs"]
-    recorded, _ = build_preset_kwargs("small-budget-simba", "Pendulum-v1", None, overrides)
-    preset, _ = build_preset_kwargs("small-budget-simba-narrow", "Pendulum-v1", None, {})
-    assert recorded == preset
-    assert RETIRED_PRESETS["small-budget-simba-narrow"][0].env_kwargs == {"action_repeat": 2}
-
-
-@pytest.mark.docs
-def test_small_budget_simba_narrow_e2_preset_is_run_59s_command():
-    """``small-budget-simba-narrow-e2`` is ``small-budget-simba-narrow`` with humanoid run 59's ``--set`` override
-    (run59.sh: the residual block's expansion 2), and builds that block (128 -> 256 -> 128) in both critics."""
-    overrides = run_script_overrides("run59.sh")
-    assert overrides["policy_kwargs"]["critic_encoder"]["expansion"] == 2
-    recorded, _ = build_preset_kwargs("small-budget-simba-narrow", "Pendulum-v1", None, overrides)
-    preset, _ = build_preset_kwargs("small-budget-simba-narrow-e2", "Pendulum-v1", None, {})
-    assert recorded == preset
-    assert RETIRED_PRESETS["small-budget-simba-narrow-e2"][0].env_kwargs == {"action_repeat": 2}
-    model = MOMPO.preset("small-budget-simba-narrow-e2", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
-    members = list(model.policy.critic.members)
-    assert len(members) == 2
-    for member in members:
-        (block,) = member.blocks
-        assert (member.embed.out_features, block.up.out_features, block.down.out_features) == (128, 256, 128)
-        assert member.action_input == "encoder"
-    assert model.train_freq.frequency == 1 and model.policy.obs_normalizer is not None
-
-
-@pytest.mark.docs
-@pytest.mark.parametrize("source", ["run64.sh", "run70.sh"])
-def test_small_budget_simba_narrow_e2_rscale_preset_is_runs_64_and_70s_command(source):
-    """``small-budget-simba-narrow-e2-rscale`` is ``small-budget-simba-narrow-e2`` with humanoid runs 64 and 70's
-    ``--set`` override (``reward_scale="auto"``), and the model it builds scales its rewards from the buffer."""
-    overrides = run_script_overrides(source)
-    assert overrides == {"reward_scale": "auto"}
-    recorded, _ = build_preset_kwargs("small-budget-simba-narrow-e2", "Pendulum-v1", None, overrides)
-    preset, _ = build_preset_kwargs("small-budget-simba-narrow-e2-rscale", "Pendulum-v1", None, {})
-    assert recorded == preset
-    assert RETIRED_PRESETS["small-budget-simba-narrow-e2-rscale"][0].env_kwargs == {"action_repeat": 2}
-    model = MOMPO.preset("small-budget-simba-narrow-e2-rscale", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
-    assert model.reward_scale == "auto" and model.policy.critic_type == "scalar"
-    e2 = MOMPO.preset("small-budget-simba-narrow-e2", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
-    assert e2.reward_scale is None
-    assert [p.shape for p in model.policy.parameters()] == [p.shape for p in e2.policy.parameters()]
-
-
-def test_small_budget_simba_narrow_preset_builds_two_width_128_critics():
-    model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
-    members = list(model.policy.critic.members)
-    assert len(members) == 2 and all(m.action_input == "encoder" and m.embed.out_features == 128 for m in members)
-    assert model.train_freq.frequency == 1 and model.policy.obs_normalizer is not None
-
-
-def test_small_budget_simba_preset_builds_simba_s_critic_in_fp32():
-    model = MOMPO.preset("small-budget-simba", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000, seed=0)
+def test_humanoid_sac_preset_builds_sac_with_teachers_on_its_networks():
+    """``humanoid-sac`` is SACWithTeachers: two scalar critics on a SimBa-style encoder of width 128 (expansion 2,
+    the action at its input), observation normalisation, reward scaling, one update per agent step, action
+    repeat 2, fp32, the gradient clipped at 40; a keyword beside the preset wins over it."""
+    model = SACWithTeachers.preset("humanoid-sac", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000, seed=0)
+    assert type(model) is SACWithTeachers and model.get_env().envs[0].unwrapped.action_repeat == 2
     policy = model.policy
-    assert model.get_env().envs[0].unwrapped.action_repeat == 2
-    assert policy.obs_normalizer is not None and (policy.critic_type, policy.n_critics) == ("scalar", 2)
+    assert (policy.torso, policy.actor_heads, policy.critic_type, policy.n_critics) == ("relu", "sac", "scalar", 2)
     members = list(policy.critic.members)
-    assert len(members) == 2 and all(m.action_input == "encoder" and m.embed.in_features == 4 + 2 for m in members)
-    assert model.bf16_target is False and model.bf16_critic is False and model.compile_update
-    # a keyword beside the preset still wins over it
-    other = MOMPO.preset("small-budget-simba", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000,
-                         policy_kwargs={"normalize_observations": False})  # fmt: skip
+    assert all(m.action_input == "encoder" and m.embed.out_features == 128 for m in members)
+    assert policy.obs_normalizer is not None and policy.squash_actions and policy.log_entropy_coef.requires_grad
+    assert (model.reward_scale, model.train_freq.frequency, model.n_action_samples, model.max_grad_norm) == (
+        "auto",
+        1,
+        2,
+        40.0,
+    )
+    assert model.bf16_critic is False and model.target_update_interval == 1 and model.tau == 0.005
+    other = SACWithTeachers.preset("humanoid-sac", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000,
+                                   policy_kwargs={"normalize_observations": False})  # fmt: skip
     assert other.policy.obs_normalizer is None and other.policy.critic.members[0].action_input == "encoder"
 
 
-def test_small_budget_sac_preset_builds_its_options():
-    model = MOMPO.preset("small-budget-sac", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000, seed=0)
-    assert model.get_env().envs[0].unwrapped.action_repeat == 2
+def test_a_preset_of_the_other_class_is_refused_and_make_builds_either():
+    with pytest.raises(ValueError, match=r"preset 'humanoid-sac' is SACWithTeachers's, not MOMPO's"):
+        MOMPO.preset("humanoid-sac", "MlpPolicy", "Pendulum-v1")
+    with pytest.raises(ValueError, match=r"preset 'humanoid-teachers' is MOMPO's, not SACWithTeachers's"):
+        SACWithTeachers.preset("humanoid-teachers", "MlpPolicy", "mompo/point_mass-origin-v0")
+    assert type(make("humanoid-sac", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)) is SACWithTeachers
+    assert type(make("humanoid-teachers", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)) is MOMPO
+
+
+def test_the_retired_sac_step_presets_build_sac_with_teachers_with_what_they_named():
+    with pytest.warns(FutureWarning, match="'small-budget-sac' is retired .*builds SACWithTeachers.*'humanoid-sac'"):
+        model = make("small-budget-sac", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000, seed=0)
+    assert type(model) is SACWithTeachers and model.get_env().envs[0].unwrapped.action_repeat == 2
     policy = model.policy
-    assert (policy.torso, policy.actor_heads, policy.critic_type, policy.n_critics) == ("relu", "sac", "scalar", 2)
-    assert policy.obs_normalizer is None and policy.squash_actions
-    assert (model.bootstrap_policy, model.n_action_samples, model.task_fit, model.soft_target) == ("online", 2, False, True)
-    assert model.compile_update and model.train_freq.frequency == 2
-    assert model.bf16_target_request == model.bf16_critic_request == "auto"  # bf16 where the CPU has it natively
-    assert model.bf16_target == model.bf16_critic == native_bf16(model.device)
+    assert policy.obs_normalizer is None and policy.critic_type == "scalar" and policy.n_critics == 2
+    assert (model.n_action_samples, model.train_freq.frequency, model.bf16_critic_request) == (2, 2, "auto")
+    narrow = make("small-budget-simba-narrow", "MlpPolicy", "mompo/point_mass-origin-v0", buffer_size=1000)
+    assert [m.embed.out_features for m in narrow.policy.critic.members] == [128, 128]
+    assert narrow.train_freq.frequency == 1 and narrow.policy.obs_normalizer is not None
 
 
 @pytest.mark.slow
 @pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
-def test_small_budget_sac_preset_learns_pendulum():
-    """CI-sized learning check of the ``small-budget-sac`` preset (humanoid run 26's recipe) on Pendulum-v1, with
-    smaller networks, one update per step, fp32 and no compilation (on networks this small the speed options cost
-    more than they save): >= -300 after 6k steps (-124.4 on the seeded evaluation, 2026-12-24). It stands for run
-    23's recipe as well (the scalar critics, ``task_fit=False`` and the learned entropy it shares), whose own
-    Pendulum check it replaced (CI time)."""
-    model = MOMPO.preset(
-        "small-budget-sac", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1,
-        compile_update=False, bf16_target=False, bf16_critic=False,
-        policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
-    )  # fmt: skip
-    assert (model.bootstrap_policy, model.policy.torso, model.policy.actor_heads) == ("online", "relu", "sac")
-    model.learn(6000)
-    mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
-    assert mean_return >= -300, mean_return
-
-
-@pytest.mark.slow
-@pytest.mark.usefixtures("one_torch_thread")  # the threshold was checked at 1 thread
-def test_small_budget_simba_narrow_preset_learns_pendulum():
-    """CI-sized learning check of the ``small-budget-simba-narrow`` preset (the stand teacher's since run 46): its
-    critic as it is (width 128, expansion 4, a 128 head, the action at its input), its one update per agent step,
-    with a smaller actor and no compilation: >= -300 after 6k steps (-120.7 when the check was written, -161.1 on
-    2026-12-22, unseeded evaluation; -124.3 on the seeded one, 2026-12-24). It stands for ``small-budget-simba`` as
-    well (the same levers: observation normalisation, SimBa's critic with the action at its input, fp32; only the
-    widths and the update ratio differ), whose own Pendulum check it replaced (CI time)."""
-    model = MOMPO.preset(
-        "small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, compile_update=False,
+def test_humanoid_sac_preset_learns_pendulum():
+    """CI-sized learning check of the ``humanoid-sac`` preset on Pendulum-v1: its critics as they are (SimBa-style,
+    width 128), reward scaling and one update per agent step, with a smaller actor and updates from 1k steps:
+    >= -300 after 6k steps on 10 seeded episodes."""
+    model = SACWithTeachers.preset(
+        "humanoid-sac", "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000,
         policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128])),
     )  # fmt: skip
-    assert model.train_freq.frequency == 1 and model.policy.critic.members[0].embed.out_features == 128
-    assert model.policy.obs_normalizer is not None and model.policy.critic.members[0].action_input == "encoder"
-    assert not (model.bf16_target or model.bf16_critic)
     model.learn(6000)
     mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]
     assert mean_return >= -300, mean_return

@@ -3,6 +3,10 @@ commands in the log still run: ``python benchmarks/update_speed.py --variants sm
 
 Each is built as ``update_speed.py`` builds every named variant: ``MOMPO.preset("small-budget", ...)`` (a retired
 preset: the configuration it named) with the variant's keyword arguments over it.
+
+Most of them are of MOMPO's former SAC task step (``entropy_coef``, ``task_fit=False``, ``soft_target``), which
+became :class:`~mompo_sb3.SACWithTeachers` in 0.3 and left MOMPO: those variants build only from a checkout of
+commit ea63ee9 (``git worktree add ../mompo-0.2 ea63ee9``), where the log's commands ran.
 """
 
 from __future__ import annotations

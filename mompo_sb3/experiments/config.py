@@ -26,10 +26,13 @@ import itertools
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mompo_sb3.experiments.errors import ConfigError
 from mompo_sb3.experiments.teachers import build_teacher
+
+if TYPE_CHECKING:
+    from mompo_sb3.mompo import MOMPO
 
 ALGOS = ("mompo", "sac")
 GRID_KEYS = ("epsilon_task", "teacher_epsilon", "env", "env.NAME", "agent.NAME")
@@ -304,7 +307,7 @@ def _env_keywords(env_id: str) -> set[str]:
     return names
 
 
-def agent_class(setting: Setting) -> type:
+def agent_class(setting: Setting) -> type[MOMPO]:
     """The class of a setting's agent other than SB3's SAC: its preset's (MOMPO or SACWithTeachers), else MOMPO."""
     if setting.preset is not None:
         from mompo_sb3.presets import get_preset
@@ -345,7 +348,7 @@ def validate(trials: Sequence[Trial], check_teachers: bool = True) -> None:
             if s.teachers or s.preset:
                 raise ConfigError(f"setting {s.label!r}: SAC takes no teachers and no MOMPO preset")
         else:
-            agent_names, _ = _keywords(agent_class(s).__init__)
+            agent_names, _ = _keywords(agent_class(s))
         unknown = sorted(set(s.agent) - agent_names)
         if unknown:
             name = s.algo if s.algo == "sac" else agent_class(s).__name__

@@ -71,7 +71,6 @@ def build_agent(setting: Setting, seed: int, env, cache_dir: Path | None):
     return cls("MlpPolicy", env, seed=seed, **kwargs)
 
 
-
 def load_agent(setting: Setting, path: Path, env, force_reset: bool = True):
     """A saved agent of a setting (its class), on ``env``; ``force_reset=False`` keeps its last observation
     (for an ``env`` restored to the state the agent was saved in)."""
