@@ -39,7 +39,7 @@ def squashed_log_prob(mean, std, actions):
 
 
 def pathwise_loss(policy, next_observations, mean, stddev, temperatures, config):
-    """The pathwise step's loss alone (:func:`mompo_sb3.update.pathwise_step`'s first output)."""
+    """The pathwise step's loss (:func:`mompo_sb3.update.pathwise_step`)."""
     from mompo_sb3.update import pathwise_step
 
-    return pathwise_step(policy, next_observations, mean, stddev, temperatures, config)[0]
+    return pathwise_step(policy, next_observations, mean, stddev, temperatures, config)
