@@ -115,7 +115,7 @@ def test_config_errors_before_anything_is_written(tmp_path):
     setting = figure.settings[0]
     cases = {
         "has no keyword\\(s\\) \\['margin'\\]": dataclasses.replace(setting, env_kwargs={"margin": 0.1}),
-        "mompo has no keyword\\(s\\) \\['learning_rat'\\]": dataclasses.replace(setting, agent={"learning_rat": 1e-3}),
+        "MOMPO has no keyword\\(s\\) \\['learning_rat'\\]": dataclasses.replace(setting, agent={"learning_rat": 1e-3}),
         "unknown env id 'mompo/nope-v0'": dataclasses.replace(setting, env_id="mompo/nope-v0"),
         "teacher 'missing'.*neither a file nor a shipped teacher": dataclasses.replace(
             setting, teachers=(TeacherSpec("missing", "/no/such/teacher.zip"),), teacher_epsilon=0.1
