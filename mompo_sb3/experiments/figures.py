@@ -101,15 +101,17 @@ _add(
         threshold=800.0,
     )
 )
-#: The small-budget-sac preset (the humanoid's) at point_mass's budget: updates from 1k steps on, one per agent step.
+#: The small-budget-sac preset (SACWithTeachers since 0.3) at point_mass's budget: updates from 1k steps on, one per
+#: agent step.
 PRESET_POINT_MASS_AGENT = {"n_action_samples": 8, "learning_starts": 1000, "train_freq": 1}
 _add(
     Figure(
         name="point_mass-preset-teachers",
         title="point_mass origin: the small-budget-sac preset with and without the line teachers",
         paper="Not a figure of the paper: the point_mass-teachers-speedup comparison on the preset that trained the "
-        "humanoid teachers (its scalar critics, pathwise task step and learned entropy; the teachers keep MO-MPO's "
-        "E-step and fit over 8 samples), at point_mass's budget.",
+        "humanoid teachers (its scalar critics, SAC's task step and learned entropy; the teachers keep MO-MPO's "
+        "E-step and fit over 8 samples), at point_mass's budget. Since 0.3 the preset builds SACWithTeachers; the "
+        "committed results are of MOMPO's former SAC task step.",
         settings=_with_and_without_line_teachers(PRESET_POINT_MASS_AGENT, preset="small-budget-sac"),
         scales={
             "small": Budget(steps=16_000, eval_every=1_000, eval_episodes=5, seeds=5),
