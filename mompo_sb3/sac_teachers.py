@@ -189,7 +189,8 @@ class SACWithTeachers(MOMPO):
         return init, learned, target_value
 
     def _extra_policy_kwargs(self) -> dict[str, Any]:
-        init, learned, _ = self._entropy_setting()
+        # read at set-up (and again at load): the gradient step takes the target entropy from here
+        init, learned, self._target_entropy_value = self._entropy_setting()
         return {"init_entropy_coef": init, "learn_entropy_coef": learned}
 
     @property
@@ -222,7 +223,7 @@ class SACWithTeachers(MOMPO):
         zero = th.zeros((), device=mean.device)
         entropy_coef_loss = zero
         if log_alpha.requires_grad:
-            entropy_coef_loss = -(log_alpha * (log_prob.detach() + self._entropy_setting()[2])).mean()
+            entropy_coef_loss = -(log_alpha * (log_prob.detach() + self._target_entropy_value)).mean()
         # 2. The critics on the soft target.
         with th.no_grad():
             next_features = policy.extract_features(data.next_observations, policy.actor_features_extractor)
