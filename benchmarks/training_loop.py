@@ -41,7 +41,7 @@ class Timer(BaseCallback):
 def measure(n_envs: int, steps: int, variant: str, warmup: int) -> float:
     env = make_vec_env("mompo/humanoid-stand-v0", n_envs=n_envs, seed=0)
     model = MOMPO("MlpPolicy", env, seed=0, learning_starts=1000, train_freq=max(8 // n_envs, 1), n_steps=5,
-                  v_min=0.0, v_max=100.0, **SPEED_VARIANTS[variant])  # fmt: skip
+                  policy_kwargs=dict(v_min=0.0, v_max=100.0), **SPEED_VARIANTS[variant])  # fmt: skip
     timer = Timer(warmup)
     model.learn(warmup + steps, callback=timer)
     return (model.num_timesteps - timer.start_steps) / (time.perf_counter() - timer.start)

@@ -101,9 +101,9 @@ def main() -> None:
     overrides = dict(VARIANTS[args.variant])
     if args.eager:
         overrides["compile_update"] = False
+    overrides["policy_kwargs"] = {"v_min": 0.0, "v_max": 200.0, **overrides.get("policy_kwargs", {})}
     model = MOMPO.preset(
-        "small-budget", "MlpPolicy", update_speed.ShapeEnv(), v_min=0.0, v_max=200.0,
-        **{**dict(buffer_size=20_000, n_steps=1, seed=0), **overrides},
+        "small-budget", "MlpPolicy", update_speed.ShapeEnv(), **{**dict(buffer_size=20_000, n_steps=1, seed=0), **overrides}
     )  # fmt: skip
     update_speed.fill(model, 5000, np.random.default_rng(0))
     update_speed.time_updates(model, 10)  # warm-up (and compilation)

@@ -53,7 +53,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import SAC
 
-from mompo_sb3 import MOMPO, SACWithTeachers, ValueObjective, cli
+from mompo_sb3 import MOMPO, SACWithTeachers, ValueObjective, cli, runtime
 from mompo_sb3.losses import gaussian_log_prob
 from mompo_sb3.policies import GaussianActor
 from mompo_sb3.presets import PRESETS
@@ -155,7 +155,9 @@ def build_variant(name: str, env, common: dict, presets: dict, settings: dict):
     if name == "humanoid-sac":
         return SACWithTeachers.preset("humanoid-sac", "MlpPolicy", env, **common)
     if name in presets:
-        return MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **{**common, **presets[name]})
+        kwargs = {**common, **presets[name]}
+        kwargs["policy_kwargs"] = {"v_min": 0.0, "v_max": 200.0, **kwargs.get("policy_kwargs", {})}
+        return MOMPO.preset("small-budget", "MlpPolicy", env, **kwargs)
     return MOMPO("MlpPolicy", env, **common, **settings[name])
 
 
@@ -166,6 +168,7 @@ TORCH_RELU = "-torch-relu"
 def main() -> None:
     args = cli.parse_args(Args, __doc__)
     th.set_num_threads(args.threads)
+    runtime.configure(tune_allocator=args.allocator == "tuned")  # the models' set-up applies it (or not)
     if args.allocator == "tuned":
         tune_allocator()
     rng = np.random.default_rng(0)
@@ -189,8 +192,7 @@ def main() -> None:
             f"unknown variants {sorted(unknown)}; choose from {sorted([*settings, *presets])} (each also with {TORCH_RELU!r})"
         )
     objectives = [FrozenGaussianObjective()] if args.teacher else []
-    common = dict(buffer_size=20_000, value_objectives=objectives, n_steps=1, seed=0,
-                  tune_allocator=args.allocator == "tuned")  # fmt: skip
+    common = dict(buffer_size=20_000, value_objectives=objectives, n_steps=1, seed=0)
     variants = {name: build_variant(base[name], env, common, presets, settings) for name in names}
     for name, model in variants.items():
         if name.endswith(TORCH_RELU):

@@ -120,9 +120,9 @@ def train_seed(args: Args, seed: int, teacher_paths: dict[str, str], start_seeds
     # Seeding: MOMPO seeds torch, numpy and the env from `seed`.
     model = MOMPO(
         "MlpPolicy", ENV_ID, seed=seed, epsilon=args.task_epsilon, teachers=teacher_paths,
-        teacher_epsilon=args.teacher_epsilon, v_min=0.0, v_max=100.0, train_freq=1, learning_starts=1000,
+        teacher_epsilon=args.teacher_epsilon, train_freq=1, learning_starts=1000,
         target_update_period=100, batch_size=args.batch_size, learning_rate=args.learning_rate,
-        n_action_samples=args.n_action_samples, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
+        n_action_samples=args.n_action_samples, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128]), v_min=0.0, v_max=100.0),
         **(FAST_OPTIONS if args.fast else {}),
     )  # fmt: skip
     model.learn(args.steps)

@@ -73,8 +73,8 @@ def main() -> None:
     rows, finals = [], []
     for seed in range(args.seeds):
         model = MOMPO("MlpPolicy", env_id, seed=seed, teachers=teachers, teacher_epsilon="learned",
-                      teacher_epsilon_max=args.epsilon_max, v_min=0.0, v_max=100.0, train_freq=1,
-                      policy_kwargs=SMALL_NETS)  # fmt: skip
+                      train_freq=1, policy_kwargs={**SMALL_NETS, "v_min": 0.0, "v_max": 100.0,
+                                                   "epsilon_max": args.epsilon_max})  # fmt: skip
         model.learn(args.steps, callback=EpsilonRecorder(probe, args.record_every, seed, rows), progress_bar=True)
         ret, ret_std = evaluate_policy(model, gym.make(env_id), n_eval_episodes=5)
         eps = model.teacher_epsilons(probe).mean(axis=0)

@@ -90,12 +90,12 @@ def main() -> None:
     out = args.out / (args.task + ("-fast" if args.fast else ""))
     out.mkdir(parents=True, exist_ok=True)
     if args.task == "point_mass-origin":
-        kwargs = dict(v_min=0.0, v_max=100.0)
+        kwargs, support = {}, dict(v_min=0.0, v_max=100.0)
     else:
-        kwargs = dict(epsilon=None, vector_reward_epsilons=[0.1, 0.1], vector_reward_names=["forward", "jump"],
-                      v_min=-50.0, v_max=400.0)  # fmt: skip
+        kwargs = dict(epsilon=None, vector_reward_epsilons=[0.1, 0.1], vector_reward_names=["forward", "jump"])
+        support = dict(v_min=-50.0, v_max=400.0)
     model = MOMPO("MlpPolicy", make_env(args.task), seed=args.seed, train_freq=1, learning_starts=5000,
-                  policy_kwargs=SMALL_NETS, learning_rate=3e-4, **kwargs, **(FAST_OPTIONS if args.fast else {}))  # fmt: skip
+                  policy_kwargs={**SMALL_NETS, **support}, learning_rate=3e-4, **kwargs, **(FAST_OPTIONS if args.fast else {}))  # fmt: skip
     rows: list = []
     if args.plot_only:
         with open(out / "curve.csv") as f:

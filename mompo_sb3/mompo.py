@@ -58,8 +58,23 @@ class UpdateFunctions(NamedTuple):
     losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]  # (obs, actions, next_obs, target)
     eager_distributions: Callable[..., update.TargetPass]
     eager_losses: Callable[..., tuple[update.Losses, dict[str, th.Tensor]]]
-    #: (index into ``Losses``, name) of the losses logged
-    logged_losses: tuple[tuple[int, str], ...]
+
+
+#: The policy's defaults for the keys MOMPO reads from ``policy_kwargs`` (MOMPOPolicy's own defaults).
+POLICY_SETTING_DEFAULTS = {"v_min": -150.0, "v_max": 150.0, "n_atoms": 51, "epsilon_max": 1.0}
+
+
+def _policy_settings(policy_kwargs: Mapping[str, Any]) -> tuple[float, float, int, float]:
+    """(v_min, v_max, n_atoms, epsilon_max) from ``policy_kwargs`` (defaults where absent); a value that is not a
+    number is a ValueError naming the key."""
+    values = []
+    for key, default in POLICY_SETTING_DEFAULTS.items():
+        value = policy_kwargs.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"policy_kwargs {key}={value!r} must be a number")
+        values.append(int(value) if key == "n_atoms" and float(value).is_integer() else float(value))
+    v_min, v_max, n_atoms, epsilon_max = values
+    return v_min, v_max, n_atoms, epsilon_max  # type: ignore[return-value]
 
 
 def _register_suite_ids(env: Any) -> None:
@@ -117,9 +132,8 @@ class MOMPO(OffPolicyAlgorithm):
         ``teacher_0``, ...) or a mapping name -> teacher. Each becomes the value objective
         ``Q_T = log pi_T(a|s)`` with its own bound and temperature (parallel composition).
     :param teacher_epsilon: one bound for all teachers, one per teacher, or ``"learned"``: the
-        policy chooses a per-state bound epsilon_i(o) in [0, teacher_epsilon_max] through a
+        policy chooses a per-state bound epsilon_i(o) in [0, epsilon_max] through a
         bottleneck head (see docs/teachers.md). A negative bound moves away from that teacher.
-    :param teacher_epsilon_max: the upper end of learned teacher bounds (< log N).
     :param teacher_objective: each teacher's per-action objective: ``"log_prob"`` (default),
         ``Q_T = log pi_T(a|s)``, whose E-step target is always narrower than the policy (fixed point:
         the teacher's mode); or ``"log_ratio"``, ``log pi_T(a|s) - log pi_old(a|s)``, the per-action
@@ -164,8 +178,6 @@ class MOMPO(OffPolicyAlgorithm):
         temperature's softplus parameter by about ``dual_learning_rate`` per step, so a large
         temperature adapts additively (about 0.01 per step at the default).
     :param dual_learning_rate: Adam learning rate of temperatures and alphas.
-    :param v_min, v_max: the critic's support (v_min < v_max); about ``±max|r| / (1 - gamma)``.
-    :param n_atoms: atoms of the categorical support.
     :param target_update_period: updates between target updates.
     :param max_grad_norm: global gradient-norm clipping of policy and critic (acme: 40).
     :param bf16_target: evaluate the target critic over the B·N sampled pairs with bfloat16
@@ -181,13 +193,6 @@ class MOMPO(OffPolicyAlgorithm):
         faster critic training on CPUs with AMX (and GPUs with bf16); see docs/benchmarks.md for
         its measured effect on learning. The policy, the E-step and the M-step stay fp32. Accepts
         ``"auto"`` as ``bf16_target`` does (effective: ``model.bf16_critic``).
-    :param flush_denormal: run updates with ``torch.set_flush_denormal(True)`` (denormal
-        floats, common in ELU tails and Adam's moments, are very slow on x86 CPUs); set back
-        to False when ``train`` returns. No effect where unsupported.
-    :param tune_allocator: at set-up, make glibc's malloc keep freed memory for reuse
-        (:func:`mompo_sb3.runtime.tune_allocator`, process-wide, once): without it each update's
-        megabyte-sized temporaries cost thousands of page faults (about 2x slower updates
-        measured here). Keeps up to 1 GiB of freed memory mapped; no effect without glibc.
     :param compile_target: ``torch.compile`` the bf16 evaluation (fuses the activations between
         the bf16 products; some seconds of compilation at the first update; falls back to eager
         with a warning if compilation fails). Applies to the ``bf16_target`` path only.
@@ -196,6 +201,13 @@ class MOMPO(OffPolicyAlgorithm):
         instead of hundreds of small ops). Costs ~5-15 s of compilation at the first update
         (2 CPU cores); falls back to eager with a warning if compilation fails. Not applied
         with learned teacher bounds (their per-state bisection stays eager).
+    :param policy_kwargs: the policy's keywords (:class:`~mompo_sb3.policies.MOMPOPolicy`): its networks, and
+        the critic's categorical support, ``v_min`` and ``v_max`` (default -150, 150; about
+        ``±max|r| / (1 - gamma)``) and ``n_atoms`` (default 51), and ``epsilon_max`` (default 1.0, < log N),
+        the upper end of learned teacher bounds. The dict given is not changed.
+
+    The process-wide CPU settings (denormal flushing during updates, glibc's allocator keeping freed memory)
+    are :data:`mompo_sb3.runtime.CPU_SETTINGS`, on by default (:func:`mompo_sb3.runtime.configure`).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -235,7 +247,6 @@ class MOMPO(OffPolicyAlgorithm):
         value_objectives: Sequence[ValueObjective] = (),
         teachers: Sequence[Any] | Mapping[str, Any] = (),
         teacher_epsilon: float | Sequence[float] | str = 0.1,
-        teacher_epsilon_max: float = 1.0,
         teacher_objective: str = "log_prob",
         n_action_samples: int = 20,
         epsilon_mean: float = 5e-3,
@@ -247,17 +258,12 @@ class MOMPO(OffPolicyAlgorithm):
         warmup_actions: str = "uniform",
         init_temperature: float = 10.0,
         dual_learning_rate: float = 1e-2,
-        v_min: float = -150.0,
-        v_max: float = 150.0,
-        n_atoms: int = 51,
         target_update_period: int = 100,
         max_grad_norm: float = 40.0,
         bf16_target: bool | str = False,
         bf16_critic: bool | str = False,
         compile_target: bool = True,
         compile_update: bool = False,
-        flush_denormal: bool = True,
-        tune_allocator: bool = True,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -304,7 +310,8 @@ class MOMPO(OffPolicyAlgorithm):
         self.warmup_actions = warmup_actions
         self.init_temperature = float(init_temperature)
         self.dual_learning_rate = float(dual_learning_rate)
-        self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), int(n_atoms)
+        # the critic's support and the learned bounds' range are the policy's (policy_kwargs), read here for the update
+        self.v_min, self.v_max, self.n_atoms, self.teacher_epsilon_max = _policy_settings(self.policy_kwargs)
         self.target_update_period = int(target_update_period)
         self.max_grad_norm = float(max_grad_norm)
         # What was asked (True, False or "auto"); the effective flags self.bf16_target / self.bf16_critic
@@ -314,9 +321,6 @@ class MOMPO(OffPolicyAlgorithm):
         self.bf16_target = self.bf16_critic = False
         self.compile_target = bool(compile_target)
         self.compile_update = bool(compile_update)
-        self.flush_denormal = bool(flush_denormal)
-        self.tune_allocator = bool(tune_allocator)
-        self.teacher_epsilon_max = float(teacher_epsilon_max)
         teacher_objectives = build_teacher_objectives(teachers, teacher_epsilon, teacher_objective)
         self.objectives = self._build_objectives(
             epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon,
@@ -389,8 +393,8 @@ class MOMPO(OffPolicyAlgorithm):
         if self.target_update_period < 1:
             raise ValueError(f"target_update_period must be >= 1, got {self.target_update_period}")
         if any(o.learned for o in self.objectives) and not (0.0 < self.teacher_epsilon_max < math.log(self.n_action_samples)):
-            raise ValueError(f"teacher_epsilon_max must lie in (0, log N) = (0, {math.log(self.n_action_samples):.3f}), "
-                             f"got {self.teacher_epsilon_max!r}")  # fmt: skip
+            raise ValueError(f"policy_kwargs epsilon_max (the learned teacher bounds' upper end) must lie in (0, log N) = "
+                             f"(0, {math.log(self.n_action_samples):.3f}), got {self.teacher_epsilon_max!r}")  # fmt: skip
         if not (0.0 < self.tau <= 1.0):
             raise ValueError(f"tau must lie in (0, 1] (1 = hard copies), got {self.tau!r}")
         if isinstance(self.observation_space, spaces.Dict) and self.n_steps > 1:
@@ -439,7 +443,7 @@ class MOMPO(OffPolicyAlgorithm):
             request = getattr(self, f"{name}_request", getattr(self, name))
             setattr(self, f"{name}_request", request)
             setattr(self, name, runtime.resolve_bf16(request, self.device, name))
-        if self.tune_allocator:
+        if runtime.CPU_SETTINGS.tune_allocator:
             runtime.tune_allocator()
         if self.n_vector_rewards and self.replay_buffer_class is None:
             self.replay_buffer_class = MultiRewardReplayBuffer
@@ -508,7 +512,7 @@ class MOMPO(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         stats: list[dict[str, th.Tensor]] = []
-        flushing = self.flush_denormal and th.set_flush_denormal(True)
+        flushing = runtime.CPU_SETTINGS.flush_denormal and th.set_flush_denormal(True)
         try:
             auto_scale = getattr(self, "reward_scale", None) == "auto"
             scale = None if auto_scale else self.reward_scales()  # a fixed multiplier: one tensor per call
@@ -652,9 +656,8 @@ class MOMPO(OffPolicyAlgorithm):
                     warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
                 else:
                     compiled_losses = runtime.CompiledOrEager(losses, "the update")
-            logged = tuple(enumerate(update.Losses._fields))
             self._update = UpdateFunctions(config, compiled_distributions or distributions, compiled_losses or losses,
-                                           distributions, losses, logged)  # fmt: skip
+                                           distributions, losses)  # fmt: skip
         return self._update
 
     def _target_pass(self, data: ReplayBufferSamples) -> update.TargetPass:
@@ -686,7 +689,7 @@ class MOMPO(OffPolicyAlgorithm):
         with th.no_grad():
             for parameter in policy.duals.parameters():
                 parameter.clamp_(min=DUAL_PARAMETER_FLOOR)
-        named = {name: stacked[i] for i, name in self._update_functions().logged_losses}
+        named = dict(zip(update.Losses._fields, stacked.unbind(), strict=True))  # every loss is logged
         return {**named, **stats}
 
     _CHECK_NAMES = (*update.Losses._fields, "policy gradient norm", "critic gradient norm")

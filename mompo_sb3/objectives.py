@@ -54,7 +54,7 @@ class Objective:
     def validate(self, n_action_samples: int) -> None:
         if not self.name or not isinstance(self.name, str) or "/" in self.name:
             raise ValueError(f"objective names must be non-empty strings without '/', got {self.name!r}")
-        if not self.learned:  # a learned bound is the policy's output, checked by MOMPO (teacher_epsilon_max)
+        if not self.learned:  # a learned bound is the policy's output, checked by MOMPO (policy_kwargs epsilon_max)
             self.epsilon = check_epsilon(self.name, self.epsilon, n_action_samples, self.allows_negative_epsilon)
 
 

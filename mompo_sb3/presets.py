@@ -8,7 +8,7 @@ key), and a suite id is made with the preset's env options (``action_repeat``).
 | preset | class | for | what it is |
 |---|---|---|---|
 | ``paper`` | ``MOMPO`` | the paper's experiments | MOMPO's defaults: the paper's appendix |
-| ``humanoid-teachers`` | ``MOMPO`` | composing teachers on the humanoid (the humanoid figures' agent) | MO-MPO's own step: every objective, the task's included, through its E-step with its own bound (a pathwise term inside the task's share), trust regions against the Polyak target policy, no entropy term; on ``humanoid-sac``'s networks and budget |
+| ``humanoid-teachers`` | ``MOMPO`` | composing teachers on the humanoid (the humanoid figures' agent) | MO-MPO's own step: every objective, the task's included, through its E-step with its own bound (a pathwise term inside the task's share), trust regions against the Polyak target policy, no entropy term, teachers in the paper's KL form (``teacher_objective="log_ratio"``); on ``humanoid-sac``'s networks and budget |
 | ``humanoid-sac`` | ``SACWithTeachers`` | learning the humanoid from scratch on two CPU cores | SAC's update (two scalar critics on a SimBa-style residual encoder, learned entropy; rewards scaled by the buffer's mean), teachers through MO-MPO's E-step and weighted fit; action repeat 2, one update per agent step, fp32 |
 
 What each reaches, with its command and interval: RESULTS.md (rows of the humanoid); what each lever does:
@@ -40,8 +40,8 @@ class Preset:
 
     :param kwargs: MOMPO keyword arguments (``policy_kwargs`` among them).
     :param env_kwargs: options of the suite's environments (``mompo/...`` ids) the preset expects.
-    :param fit_support: set ``v_min=0, v_max=action_repeat / (1 - gamma)`` from the suite's
-        rewards in [0, 1] per control step (other envs must be given ``v_min``/``v_max``).
+    :param fit_support: set the critic's support (``policy_kwargs`` ``v_min=0, v_max=action_repeat / (1 - gamma)``)
+        from the suite's rewards in [0, 1] per control step (other envs must be given ``v_min``/``v_max``).
     :param algorithm: the class whose keyword arguments ``kwargs`` are.
     """
 
@@ -65,8 +65,8 @@ _SMALL_BUDGET_KWARGS: dict[str, Any] = {
         "atom_spacing": "symlog",
         "critic_encoder": {"width": 256, "blocks": 2, "expansion": 4},
         "net_arch": {"pi": [256, 256, 256], "qf": [256]},
+        "n_atoms": 101,
     },
-    "n_atoms": 101,
     "train_freq": 2,
     "gradient_steps": 1,
     "learning_starts": 5000,
@@ -192,8 +192,10 @@ _SAC_NAMES = {"entropy_coef": "ent_coef", "target_update_period": "target_update
 #: MOMPO keywords without a part in SAC's update (its task objective has no E-step, bound, trust region or
 #: categorical support; its critics run eager and fp32 unless ``bf16_critic``)
 _MOMPO_ONLY = ("epsilon", "epsilon_mean", "epsilon_stddev", "reparam_weight", "soft_target", "task_fit",
-               "bootstrap_policy", "trust_region_policy", "action_penalty_epsilon", "n_atoms", "v_min", "v_max",
-               "bf16_target", "compile_target", "compile_update")  # fmt: skip
+               "bootstrap_policy", "trust_region_policy", "action_penalty_epsilon", "bf16_target", "compile_target",
+               "compile_update")  # fmt: skip
+#: policy keywords without a part in SAC's scalar critics (the categorical support)
+_MOMPO_ONLY_POLICY = ("atom_spacing", "n_atoms", "v_min", "v_max")
 #: the former SAC task step's options, which MOMPO no longer has
 _SAC_STEP_OPTIONS = ("entropy_coef", "target_entropy", "soft_target", "task_fit")
 
@@ -204,14 +206,16 @@ def sac_kwargs(former: Mapping[str, Any]) -> dict[str, Any]:
     gradient clipping at MOMPO's default (40) where it gave none."""
     kwargs = {_SAC_NAMES.get(k, k): v for k, v in former.items() if k not in _MOMPO_ONLY and k != "policy_kwargs"}
     kwargs.setdefault("max_grad_norm", 40.0)
-    kwargs["policy_kwargs"] = {k: v for k, v in former.get("policy_kwargs", {}).items() if k != "atom_spacing"}
+    kwargs["policy_kwargs"] = {k: v for k, v in former.get("policy_kwargs", {}).items() if k not in _MOMPO_ONLY_POLICY}
     return kwargs
 
 
 #: MO-MPO's own step on the humanoid, over ``humanoid-sac``'s networks and budget (``humanoid-teachers``): the task
 #: objective in the E-step's weighted fit with its own bound, the pathwise term inside that step (its share set
 #: by the task's temperature), no entropy term, E-step samples of the current policy with the trust regions bounding
-#: the KL from the Polyak target policy, and 8 action samples.
+#: the KL from the Polyak target policy, 8 action samples, and the teachers' objective in the paper's KL form
+#: (``log_ratio``: with ``log_prob`` the student narrowed and its mean's trust region stopped holding late in the
+#: stand figure's trials; docs/humanoid.md).
 MOMPO_STEP_KWARGS: dict[str, Any] = {
     "reparam_weight": 1.0,
     "bootstrap_policy": "online",
@@ -219,6 +223,7 @@ MOMPO_STEP_KWARGS: dict[str, Any] = {
     "epsilon_mean": 0.05,
     "epsilon_stddev": 1e-3,
     "n_action_samples": 8,
+    "teacher_objective": "log_ratio",
 }
 _HUMANOID_SAC_FORMER = _DEFINITIONS["small-budget-simba-narrow-e2-rscale"]
 _HUMANOID_TEACHERS_KWARGS = on_top(
@@ -243,7 +248,7 @@ _DEFINITIONS["humanoid-teachers"] = Preset(
     "humanoid-teachers",
     "MO-MPO composing teachers on the humanoid: every objective (the task's included) through its own E-step and "
     "bound, the M-step's trust regions against the Polyak target policy, a pathwise task term inside the step, "
-    "on humanoid-sac's networks, critic and budget.",
+    "teachers in the paper's KL form (log_ratio), on humanoid-sac's networks, critic and budget.",
     kwargs=_HUMANOID_TEACHERS_KWARGS,
     env_kwargs=_HUMANOID_SAC_FORMER.env_kwargs,
 )
@@ -323,16 +328,17 @@ def build_preset_kwargs(name: str, env: Any, env_kwargs: Mapping[str, Any] | Non
         raise ValueError(
             f"env_kwargs={dict(env_kwargs)!r} apply to the suite's ids ('mompo/...') only; got env {env!r}: make the env yourself"
         )
-    if preset.fit_support and not {"v_min", "v_max"} <= set(kwargs):
+    policy_kwargs = kwargs.setdefault("policy_kwargs", {}) if preset.fit_support else {}
+    if preset.fit_support and not {"v_min", "v_max"} <= set(policy_kwargs):
         repeat = suite_action_repeat(env)
         if repeat is None:
             raise ValueError(
                 f"preset {name!r} fits the critic support to the suite's rewards ([0, 1] per control step); for env {env!r} "
-                "pass v_min and v_max (about min and max reward / (1 - gamma))"
+                "pass policy_kwargs v_min and v_max (about min and max reward / (1 - gamma))"
             )
         gamma = float(kwargs.get("gamma", 0.99))  # type: ignore[arg-type]
-        kwargs.setdefault("v_min", 0.0)
-        kwargs.setdefault("v_max", repeat / (1.0 - gamma))
+        policy_kwargs.setdefault("v_min", 0.0)
+        policy_kwargs.setdefault("v_max", repeat / (1.0 - gamma))
     return kwargs, env
 
 
@@ -344,7 +350,7 @@ def suite_action_repeat(env: Any) -> int | None:
 
     if isinstance(env, DummyVecEnv):
         env = env.envs[0]
-    elif isinstance(env, VecEnv):  # other VecEnvs: give v_min/v_max
+    elif isinstance(env, VecEnv):  # other VecEnvs: give policy_kwargs v_min/v_max
         return None
     unwrapped = getattr(env, "unwrapped", None)
     return int(unwrapped.action_repeat) if isinstance(unwrapped, DmControlEnv) else None

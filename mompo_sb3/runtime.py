@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import dataclasses
 import functools
 import sys
 import warnings
@@ -78,6 +79,40 @@ def resolve_bf16(value: object, device: th.device | str, name: str) -> bool:
             stacklevel=3,
         )
     return bool(value)
+
+
+@dataclasses.dataclass
+class CpuSettings:
+    """Process-wide CPU settings that MOMPO and SACWithTeachers apply (not hyperparameters: they change
+    speed, not results).
+
+    :param flush_denormal: run updates with ``torch.set_flush_denormal(True)`` (denormal floats, common in
+        ELU tails and Adam's moments, are very slow on x86 CPUs), set back when ``train`` returns; no effect
+        where unsupported.
+    :param tune_allocator: at a model's set-up, make glibc's malloc keep freed memory for reuse
+        (:func:`tune_allocator`, once per process): without it each update's megabyte-sized temporaries cost
+        thousands of page faults (about 2x slower updates, ``benchmarks/update_speed.py --allocator default``).
+        Keeps up to 1 GiB of freed memory mapped; no effect without glibc.
+    """
+
+    flush_denormal: bool = True
+    tune_allocator: bool = True
+
+
+#: The settings in force (:func:`configure` changes them).
+CPU_SETTINGS = CpuSettings()
+
+
+def configure(*, flush_denormal: bool | None = None, tune_allocator: bool | None = None) -> CpuSettings:
+    """Change :data:`CPU_SETTINGS` (``None``: keep); returns them. ``tune_allocator=False`` applies to models
+    set up afterwards and cannot undo an earlier model's ``mallopt``."""
+    for name, value in (("flush_denormal", flush_denormal), ("tune_allocator", tune_allocator)):
+        if value is None:
+            continue
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{name}={value!r} is not allowed; use True or False")
+        setattr(CPU_SETTINGS, name, bool(value))
+    return CPU_SETTINGS
 
 
 #: Allocations up to this size come from the heap, not from fresh mmap pages (glibc's maximum).

@@ -53,7 +53,7 @@ class SACWithTeachers(MOMPO):
     :param target_entropy: ``"auto"`` (``-dim(A)``) or a float.
     :param target_update_interval: gradient steps between Polyak updates of the target critics.
     :param value_objectives: extra :class:`~mompo_sb3.objectives.ValueObjective` (fixed bounds), fitted as teachers are.
-    :param teachers, teacher_epsilon, teacher_objective, teacher_epsilon_max: as :class:`~mompo_sb3.MOMPO`'s
+    :param teachers, teacher_epsilon, teacher_objective: as :class:`~mompo_sb3.MOMPO`'s
         (fixed bounds only; a negative bound moves away from that teacher).
     :param n_action_samples: samples of the current policy per state for the teachers' E-step (>= 2).
     :param max_grad_norm: global gradient-norm clipping of actor and critic (``None``: none, SB3's SAC).
@@ -85,7 +85,6 @@ class SACWithTeachers(MOMPO):
         value_objectives: Sequence[ValueObjective] = (),
         teachers: Sequence[Any] | Mapping[str, Any] = (),
         teacher_epsilon: float | Sequence[float] = 0.1,
-        teacher_epsilon_max: float = 1.0,
         teacher_objective: str = "log_prob",
         n_action_samples: int = 8,
         reward_scale: float | str | None = None,
@@ -94,8 +93,6 @@ class SACWithTeachers(MOMPO):
         dual_learning_rate: float = 1e-2,
         max_grad_norm: float | None = None,
         bf16_critic: bool | str = False,
-        flush_denormal: bool = True,
-        tune_allocator: bool = True,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -139,7 +136,6 @@ class SACWithTeachers(MOMPO):
             value_objectives=value_objectives,
             teachers=teachers,
             teacher_epsilon=teacher_epsilon,
-            teacher_epsilon_max=teacher_epsilon_max,
             teacher_objective=teacher_objective,
             n_action_samples=n_action_samples,
             reward_scale=reward_scale,
@@ -152,8 +148,6 @@ class SACWithTeachers(MOMPO):
             bf16_target=False,
             bf16_critic=bf16_critic,
             compile_update=False,
-            flush_denormal=flush_denormal,
-            tune_allocator=tune_allocator,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs={**SAC_POLICY_KWARGS, **(policy_kwargs or {})},

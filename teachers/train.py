@@ -289,7 +289,7 @@ class EvalLog(BaseCallback):
 
 def default_hyperparameters(task: str) -> dict:
     """The paper's settings; the critic support follows the [0, 1] rewards (v_max = 1 / (1 - gamma))."""
-    return dict(v_min=0.0, v_max=100.0)
+    return dict(policy_kwargs=dict(v_min=0.0, v_max=100.0))
 
 
 def parse_overrides(items: list[str], what: str = "--set", keyword: str = "a MOMPO keyword") -> dict:
@@ -469,7 +469,7 @@ def main(argv: list[str] | None = None) -> dict:
     elif args.preset is not None:
         overrides = dict(set_overrides)
         if args.v_max is not None:
-            overrides["v_max"] = args.v_max
+            overrides["policy_kwargs"] = {**overrides.get("policy_kwargs", {}), "v_max": args.v_max}
         if args.train_freq != parser.get_default("train_freq"):
             overrides["train_freq"] = args.train_freq
         try:
@@ -480,9 +480,9 @@ def main(argv: list[str] | None = None) -> dict:
     else:
         hyper = default_hyperparameters(args.task)
         if args.v_max is not None:
-            hyper["v_max"] = args.v_max
+            hyper["policy_kwargs"]["v_max"] = args.v_max
         if args.net_arch == "small":
-            hyper["policy_kwargs"] = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
+            hyper["policy_kwargs"]["net_arch"] = dict(pi=[64, 64], qf=[128, 128])
         model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile_target=args.bf16,
                       train_freq=args.train_freq, **hyper)  # fmt: skip
     if args.fast:  # runtime options only (built lazily at the next update), so a resumed model takes them too

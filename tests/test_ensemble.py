@@ -18,10 +18,10 @@ ENCODED = {"width": 16, "blocks": 1, "expansion": 2}
 
 @pytest.fixture(scope="module", params=["mlp", "encoded"])
 def twin(request):
-    policy_kwargs = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), n_critics=2, atom_spacing="symlog")
+    policy_kwargs = dict(net_arch=dict(pi=[32, 32], qf=[32, 32]), n_critics=2, atom_spacing="symlog", v_min=-1700.0, v_max=0.0)
     if request.param == "encoded":
         policy_kwargs.update(critic_encoder=ENCODED, net_arch=dict(pi=[32, 32], qf=[32]))
-    model = small_model(seed=0, policy_kwargs=policy_kwargs, reparam_weight=1.0, v_min=-1700.0, v_max=0.0,
+    model = small_model(seed=0, policy_kwargs=policy_kwargs, reparam_weight=1.0,
                         bf16_target=True, compile_target=False)  # fmt: skip
     model.learn(150)
     return model

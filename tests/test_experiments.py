@@ -52,7 +52,11 @@ def tiny_figure(monkeypatch):
         paper="test",
         settings=(
             Setting("ok", "mompo/point_mass-origin-v0", agent=TINY_AGENT),
-            Setting("broken", "mompo/point_mass-origin-v0", agent={**TINY_AGENT, "n_atoms": 1}),
+            Setting(
+                "broken",
+                "mompo/point_mass-origin-v0",
+                agent={**TINY_AGENT, "policy_kwargs": {**TINY_AGENT["policy_kwargs"], "n_atoms": 1}},
+            ),
         ),
         scales={"small": TINY},
         measures=("final_distance",),
@@ -74,10 +78,11 @@ def test_every_figure_expands_and_validates():
     assert {t.variant for t in speedup} == {
         "no teachers",
         "two line teachers",
+        "two line teachers, epsilon_task 0.01",
         "SAC",
         "two line teachers, off-axis stddev x10",
     }
-    assert len(speedup) == 40  # >= 10 seeds per setting
+    assert len(speedup) == 50  # >= 10 seeds per setting
     stand = expand(get_figure("humanoid-stand-stand-teacher"), "small")
     # two sparsity panels: no teacher (3 seeds), the stand teacher at 3 bounds (3 seeds), the hybrid at 0.1 (1 seed)
     assert len(stand) == 2 * 3 + 2 * 3 * 3 + 2
@@ -421,7 +426,72 @@ def test_a_figure_trial_killed_after_a_checkpoint_ends_where_the_uninterrupted_o
 def test_mompo_leaves_the_callers_policy_kwargs_unchanged():
     from mompo_sb3 import MOMPO
 
-    policy_kwargs = {"net_arch": {"pi": [16], "qf": [16]}}
-    model = MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", policy_kwargs=policy_kwargs, n_atoms=11, learning_starts=10)
-    assert policy_kwargs == {"net_arch": {"pi": [16], "qf": [16]}}
-    assert model.policy_kwargs["n_atoms"] == 11  # the model's own copy has its keys
+    policy_kwargs = {"net_arch": {"pi": [16], "qf": [16]}, "n_atoms": 11}
+    model = MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", policy_kwargs=policy_kwargs, learning_starts=10)
+    assert policy_kwargs == {"net_arch": {"pi": [16], "qf": [16]}, "n_atoms": 11}
+    assert model.policy_kwargs["n_objectives"] == 2 and model.n_atoms == 11  # the model's own copy has its keys
+
+
+def test_a_trial_another_figure_already_ran_is_reused_not_trained_again(tmp_path, monkeypatch):
+    """The walk figures share their no-teacher settings: a trial with the same env, agent, teachers, seed and budget
+    as a finished trial of another figure (under the same output folder) is copied, not trained; one that differs in
+    any of those is trained."""
+    from mompo_sb3.experiments import trial as trial_module
+
+    agent = {**TINY_AGENT, "learning_starts": 50}
+    first = Figure("first", "t", "test", (Setting("no teacher", "mompo/point_mass-origin-v0", agent=agent),),
+                   {"small": TINY})  # fmt: skip
+    second = Figure(
+        "second", "t", "test",
+        (
+            Setting("no teachers", "mompo/point_mass-origin-v0", agent=agent),  # the same trial, another label
+            Setting("other bound", "mompo/point_mass-origin-v0", agent=agent, epsilon_task=0.05),
+        ),
+        {"small": Budget(steps=300, eval_every=150, eval_episodes=1, seeds=1, checkpoint_every=150)},
+    )  # fmt: skip
+    assert run_serial(expand(first, "small"), tmp_path / "first" / "small") == {"no_teacher__s0": "done"}
+    trained = []
+    real_train = trial_module._train
+    monkeypatch.setattr(trial_module, "_train", lambda trial, *a: trained.append(trial.trial_id) or real_train(trial, *a))
+    status = run_serial(expand(second, "small"), tmp_path / "second" / "small")
+    assert status == {"no_teachers__s0": "done", "other_bound__s0": "done"}
+    assert trained == ["other_bound__s0"]  # the identical one was not trained again
+    done, copy = tmp_path / "first/small/trials/no_teacher__s0", tmp_path / "second/small/trials/no_teachers__s0"
+    assert (copy / "eval.csv").read_text() == (done / "eval.csv").read_text()
+    assert json.loads((copy / "reused.json").read_text())["from"] == str(done)
+    result = json.loads((copy / "result.json").read_text())
+    assert result["status"] == "done" and result["trial_id"] == "no_teachers__s0"
+    # the second figure's aggregates count the reused trial
+    rows = analyse(tmp_path / "second" / "small")["rows"]
+    assert {row["variant"] for row in rows} == {"no teachers", "other bound"}
+    # another seed is another trial: trained
+    trained.clear()
+    run_serial(expand(dataclasses.replace(first, name="third"), "small", seeds=2)[1:], tmp_path / "third" / "small")
+    assert trained == ["no_teacher__s1"]
+
+
+def test_the_walk_figures_share_their_no_teacher_trials():
+    """humanoid-walk-stand-teacher and humanoid-walk-switching have the same no-teacher trials (panels walk_margin 1.0
+    and 0.0, 500k control steps at the small scale): one run serves both."""
+    from mompo_sb3.experiments.trial import identity
+
+    def no_teacher(name):
+        trials = expand(get_figure(name), "small", settings=["no teacher"])
+        return {json.dumps(identity(t), sort_keys=True): t.trial_id for t in trials}
+
+    stand, switching = no_teacher("humanoid-walk-stand-teacher"), no_teacher("humanoid-walk-switching")
+    assert len(stand) == 2 * 3 and stand.keys() == switching.keys()  # 2 panels x 3 seeds
+    assert all(t.budget.steps == 500_000 for t in expand(get_figure("humanoid-walk-learned-epsilon"), "small"))
+    with_teacher = expand(get_figure("humanoid-walk-stand-teacher"), "small", settings=["stand teacher"])
+    assert not {json.dumps(identity(t), sort_keys=True) for t in with_teacher} & stand.keys()
+
+
+def test_humanoid_teacher_settings_use_the_papers_kl_form_and_no_teacher_ones_nothing_extra():
+    from mompo_sb3 import PRESETS
+
+    assert PRESETS["humanoid-teachers"].kwargs["teacher_objective"] == "log_ratio"
+    for name in ("humanoid-stand-stand-teacher", "humanoid-walk-switching", "humanoid-walk-learned-epsilon"):
+        for setting in get_figure(name).settings:
+            if setting.preset != "humanoid-teachers":
+                continue  # the hybrid reference row
+            assert dict(setting.agent) == ({"teacher_objective": "log_ratio"} if setting.teachers else {}), setting.label

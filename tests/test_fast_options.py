@@ -194,3 +194,24 @@ def test_native_bf16_reports_the_cpu_flags():
     flags = th.cpu._is_avx512_bf16_supported() or th.cpu._is_amx_tile_supported()
     assert native_bf16("cpu") is bool(flags)
     assert native_bf16(th.device("meta")) is False
+
+
+def test_cpu_settings_are_process_wide_checked_and_followed(monkeypatch):
+    from helpers import small_model
+
+    from mompo_sb3 import runtime
+
+    with pytest.raises(ValueError, match=r"flush_denormal='yes' is not allowed; use True or False"):
+        runtime.configure(flush_denormal="yes")
+    allocator_calls, flush_calls = [], []
+    monkeypatch.setattr(runtime, "tune_allocator", lambda: allocator_calls.append(True) or True)
+    monkeypatch.setattr(th, "set_flush_denormal", lambda on: flush_calls.append(on) or True)
+    monkeypatch.setattr(runtime, "CPU_SETTINGS", runtime.CpuSettings())
+    assert runtime.configure(flush_denormal=False, tune_allocator=False) is runtime.CPU_SETTINGS
+    model = small_model(learning_starts=20)
+    model.learn(30)
+    assert allocator_calls == [] and flush_calls == []  # off: neither applied
+    runtime.configure(flush_denormal=True, tune_allocator=True)
+    model = small_model(learning_starts=20)
+    model.learn(30)
+    assert allocator_calls == [True] and flush_calls[:2] == [True, False]  # on during updates, set back after

@@ -168,7 +168,8 @@ def test_vector_reward_of_wrong_length_is_refused():
         ({"epsilon": 3.5}, "objective 'task' is 3.5"),
         ({"action_penalty_epsilon": -1e-3}, "objective 'action_penalty'"),
         ({"init_temperature": -1.0}, "init_temperature must be a finite number > 0"),
-        ({"v_min": 10.0, "v_max": 10.0}, "v_min must be < v_max"),
+        ({"policy_kwargs": {"v_min": 10.0, "v_max": 10.0}}, "v_min must be < v_max"),
+        ({"policy_kwargs": {"v_max": "100"}}, r"policy_kwargs v_max='100' must be a number"),
         ({"tau": 0.0}, r"tau must lie in \(0, 1\]"),
         ({"vector_reward_epsilons": [0.1], "vector_reward_names": ["a", "b"]}, "2 names"),
     ],
@@ -233,8 +234,8 @@ def test_learns_pendulum():
     evaluation (``mompo_teachers.train.evaluate``, seed 0, 10 episodes): -111.5 (2026-12-24)."""
     model = MOMPO(
         "MlpPolicy", "Pendulum-v1", seed=0, learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1,
-        v_min=-1500.0, v_max=0.0, learning_rate=3e-4, n_action_samples=8,
-        policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128])),
+        learning_rate=3e-4, n_action_samples=8,
+        policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[128, 128]), v_min=-1500.0, v_max=0.0),
     )  # fmt: skip
     model.learn(6000)
     mean_return = evaluate(model, "Pendulum-v1", episodes=10, seed=0)["return_mean"]

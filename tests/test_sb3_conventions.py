@@ -75,7 +75,8 @@ class MatrixActionEnv(gym.Env):
 
 
 def test_multidimensional_box_actions_through_predict_and_learn():
-    model = MOMPO("MlpPolicy", MatrixActionEnv(), seed=0, v_min=-400.0, v_max=0.0, **SMALL)
+    config = {**SMALL, "policy_kwargs": {**SMALL["policy_kwargs"], "v_min": -400.0, "v_max": 0.0}}
+    model = MOMPO("MlpPolicy", MatrixActionEnv(), seed=0, **config)
     obs = np.zeros(3, np.float32)
     assert model.predict(obs)[0].shape == (2, 2)
     for n in (1, 2, 3):
@@ -183,3 +184,16 @@ def test_target_update_equals_sb3_polyak_update(tau):
     for (_, target), copies in zip(pairs, expected, strict=True):
         for actual, reference in zip(target.parameters(), copies, strict=True):
             th.testing.assert_close(actual, reference, rtol=0, atol=1e-6)
+
+
+def test_mompo_signature_holds_sb3s_mo_mpos_and_the_speed_options_only():
+    import inspect
+
+    from mompo_sb3 import SACWithTeachers
+
+    params = set(inspect.signature(MOMPO.__init__).parameters) - {"self"}
+    assert len(params) <= 46, sorted(params)
+    # the critic's shape is the policy's (policy_kwargs), the CPU settings the process's (mompo_sb3.runtime)
+    moved = {"v_min", "v_max", "n_atoms", "teacher_epsilon_max", "flush_denormal", "tune_allocator"}
+    assert not params & moved
+    assert not set(inspect.signature(SACWithTeachers.__init__).parameters) & moved

@@ -200,8 +200,8 @@ def test_symlog_critics_start_near_zero_and_linear_paper_critic_stays_uniform(en
     for spacing, expected in (("symlog", (0.0, 0.05)), ("linear", (49.9, 50.1))):
         if encoder is not None and spacing == "linear":
             continue  # the encoded critic always starts near 0
-        model = MOMPO("MlpPolicy", env, v_min=0.0, v_max=100.0, learning_starts=10,
-                      policy_kwargs=dict(atom_spacing=spacing, critic_encoder=encoder, net_arch=dict(pi=[16], qf=[16])))  # fmt: skip
+        model = MOMPO("MlpPolicy", env, learning_starts=10,
+                      policy_kwargs=dict(atom_spacing=spacing, v_min=0.0, v_max=100.0, critic_encoder=encoder, net_arch=dict(pi=[16], qf=[16])))  # fmt: skip
         with th.no_grad():
             q = th.softmax(model.critic(obs, actions), -1) @ model.policy.atoms
         assert expected[0] <= float(q.min()) and float(q.max()) <= expected[1], (spacing, encoder, q)
@@ -340,10 +340,16 @@ def test_small_budget_preset_builds_its_env_and_fits_the_support():
 
 
 def test_small_budget_preset_outside_the_suite_needs_a_support():
-    with pytest.raises(ValueError, match="pass v_min and v_max"):
+    with pytest.raises(ValueError, match="pass policy_kwargs v_min and v_max"):
         MOMPO.preset("small-budget", "MlpPolicy", "Pendulum-v1")
     with pytest.raises(ValueError, match="env_kwargs"):
-        MOMPO.preset("small-budget", "MlpPolicy", "Pendulum-v1", env_kwargs={"action_repeat": 2}, v_min=-1, v_max=0)
+        MOMPO.preset(
+            "small-budget",
+            "MlpPolicy",
+            "Pendulum-v1",
+            env_kwargs={"action_repeat": 2},
+            policy_kwargs={"v_min": -1, "v_max": 0},
+        )
 
 
 @pytest.mark.slow
@@ -355,8 +361,9 @@ def test_small_budget_preset_learns_pendulum():
     measured), with or without the levers; with these two it reached -189 in 8k steps. Evaluated on seeded start states (``mompo_teachers.train.evaluate``,
     seed 0, 10 episodes: -142.4 on 2026-12-24): the same model's unseeded 5-episode evaluations read -151.8 to -278.9, and once -405.5 in CI."""
     model = MOMPO.preset(
-        "small-budget", "MlpPolicy", "Pendulum-v1", v_min=-1700.0, v_max=0.0, seed=0, n_steps=1, learning_rate=3e-4,
-        policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64])),
+        "small-budget", "MlpPolicy", "Pendulum-v1", seed=0, n_steps=1, learning_rate=3e-4,
+        policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64]),
+                           v_min=-1700.0, v_max=0.0),
         compile_update=False, learning_starts=500, batch_size=64, train_freq=1, buffer_size=20_000,
         target_update_period=50, n_action_samples=8,
     )  # fmt: skip

@@ -236,7 +236,7 @@ def test_learned_epsilon_signal_prefers_the_teacher_that_agrees_with_the_task():
 
 def test_learned_epsilon_model_runs_and_logs(zips):
     model = MOMPO("MlpPolicy", "Pendulum-v1", teachers={"a": zips["mompo"][0], "b": zips["sac"][0]},
-                  teacher_epsilon="learned", teacher_epsilon_max=0.5, seed=0, **SMALL)  # fmt: skip
+                  teacher_epsilon="learned", seed=0, **{**SMALL, "policy_kwargs": {**SMALL["policy_kwargs"], "epsilon_max": 0.5}})  # fmt: skip
     before = model.teacher_epsilons(np.zeros((3, 3), dtype=np.float32))
     np.testing.assert_allclose(before, 0.25, atol=1e-6)
     model.learn(150)
@@ -246,9 +246,9 @@ def test_learned_epsilon_model_runs_and_logs(zips):
     assert "train/a/epsilon" in model.logger.name_to_value
     action, _ = model.predict(np.zeros(3, dtype=np.float32))
     assert action.shape == (1,)  # the bounds never reach the env
-    with pytest.raises(ValueError, match="teacher_epsilon_max"):
-        MOMPO("MlpPolicy", "Pendulum-v1", teachers=[zips["mompo"][0]], teacher_epsilon="learned", teacher_epsilon_max=5.0,
-              **SMALL)  # fmt: skip
+    with pytest.raises(ValueError, match=r"policy_kwargs epsilon_max .* must lie in \(0, log N\) = \(0, 2.079\), got 5.0"):
+        MOMPO("MlpPolicy", "Pendulum-v1", teachers=[zips["mompo"][0]], teacher_epsilon="learned",
+              **{**SMALL, "policy_kwargs": {**SMALL["policy_kwargs"], "epsilon_max": 5.0}})  # fmt: skip
 
 
 def test_slim_teacher_zip_loads_as_the_same_teacher(zips, tmp_path):

@@ -26,8 +26,8 @@ from mompo_sb3.runtime import SPEED_VARIANTS
 
 def run(seed: int, steps: int, variant: str) -> tuple[float, float]:
     model = MOMPO(
-        "MlpPolicy", "Pendulum-v1", seed=seed, learning_starts=1000, train_freq=1, n_steps=1, v_min=-1500.0,
-        v_max=0.0, learning_rate=3e-4, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[256, 256])),
+        "MlpPolicy", "Pendulum-v1", seed=seed, learning_starts=1000, train_freq=1, n_steps=1,
+        learning_rate=3e-4, policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[256, 256]), v_min=-1500.0, v_max=0.0),
         **SPEED_VARIANTS[variant],
     )  # fmt: skip
     start = time.time()

@@ -21,17 +21,17 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from mompo_sb3 import MOMPO, cli
 
-BASE = dict(learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1, v_min=-1500.0, v_max=0.0, learning_rate=3e-4)
-ARCH = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]))
+BASE = dict(learning_starts=1000, train_freq=1, gradient_steps=1, n_steps=1, learning_rate=3e-4)
+ARCH = dict(net_arch=dict(pi=[64, 64], qf=[128, 128]), v_min=-1500.0, v_max=0.0)
 ENCODER = dict(critic_encoder={"width": 128, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[128]))
 VARIANTS = {
     "base": ({}, {}),
     "+obs-norm": ({}, {"normalize_observations": True}),
     "+encoded-critic": ({}, ENCODER),
-    "+101-atoms": ({"n_atoms": 101}, {}),
+    "+101-atoms": ({}, {"n_atoms": 101}),
     "+n-step-5": ({"n_steps": 5}, {}),
     "+bf16": ({"bf16_target": True, "bf16_critic": True}, {}),
-    "all": ({"n_atoms": 101, "bf16_target": True, "bf16_critic": True}, {"normalize_observations": True, **ENCODER}),
+    "all": ({"bf16_target": True, "bf16_critic": True}, {"n_atoms": 101, "normalize_observations": True, **ENCODER}),
 }
 
 

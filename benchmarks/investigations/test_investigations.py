@@ -147,8 +147,8 @@ def test_update_speed_torch_relu_baseline_swaps_every_relu_and_keeps_the_outputs
     from mompo_sb3 import MOMPO
     from mompo_sb3.policies import ReLU
 
-    model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1", v_min=0.0, v_max=200.0,
-                         policy_kwargs={"net_arch": {"pi": [16, 16], "qf": [16]}}, seed=0)  # fmt: skip
+    model = MOMPO.preset("small-budget-simba-narrow", "MlpPolicy", "Pendulum-v1",
+                         policy_kwargs={"net_arch": {"pi": [16, 16], "qf": [16]}, "v_min": 0.0, "v_max": 200.0}, seed=0)  # fmt: skip
     obs = th.randn(5, 3)
     actions = th.rand(5, 1) * 2 - 1
     with th.no_grad():

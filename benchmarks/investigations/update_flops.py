@@ -101,7 +101,8 @@ def main() -> None:
                         policy_kwargs=dict(net_arch=dict(pi=[256, 256], qf=[256, 256])))  # fmt: skip
         else:
             overrides = {**common, **VARIANTS[name], **({"compile_update": False} if eager else {})}
-            model = MOMPO.preset("small-budget", "MlpPolicy", env, v_min=0.0, v_max=200.0, **overrides)
+            overrides["policy_kwargs"] = {"v_min": 0.0, "v_max": 200.0, **overrides.get("policy_kwargs", {})}
+            model = MOMPO.preset("small-budget", "MlpPolicy", env, **overrides)
         update_speed.fill(model, 5000, rng)
         return model
 

@@ -9,16 +9,16 @@ adds one reference row of the SAC-step preset with the teacher, labelled as such
 
 from __future__ import annotations
 
+import dataclasses
+
 from mompo_sb3.experiments.config import Budget, ConfigError, Figure, Setting, Switch, TeacherSpec
 from mompo_sb3.runtime import FAST_OPTIONS
 
 POINT_MASS_AGENT = {
-    "v_min": 0.0,
-    "v_max": 100.0,
     "train_freq": 1,
     "learning_starts": 1000,
     "target_update_period": 100,
-    "policy_kwargs": {"net_arch": {"pi": [64, 64], "qf": [128, 128]}},
+    "policy_kwargs": {"net_arch": {"pi": [64, 64], "qf": [128, 128]}, "v_min": 0.0, "v_max": 100.0},
     # bf16 target/critic and the compiled update: 1.5x faster here (15.2 -> 9.9 ms per update, point_mass with two
     # teachers, 1 thread), no measurable effect on point_mass-origin's learning curve (docs/benchmarks.md)
     **FAST_OPTIONS,
@@ -41,6 +41,9 @@ STAND_THEN_WALK = TeacherSpec(
 #: humanoid here; 8 samples of the policy per state.
 HUMANOID_PRESET = "humanoid-teachers"
 HUMANOID_AGENT: dict = {}
+#: what a humanoid setting with teachers adds: the paper's KL form of the teacher objective (the preset's own since
+#: the stand figure's probes; written out so that the figures' trials say it)
+HUMANOID_TEACHER_AGENT: dict = {"teacher_objective": "log_ratio"}
 #: The reference of the stand figure: SACWithTeachers' preset (the task's step SAC's, the teacher's MO-MPO's weighted
 #: fit), with the humanoid agent's 8 samples.
 HYBRID_PRESET = "humanoid-sac"
@@ -50,6 +53,11 @@ HUMANOID_SCALES = {
     "small": Budget(steps=300_000, eval_every=25_000, eval_episodes=10, seeds=3, checkpoint_every=25_000),
     "paper": Budget(steps=5_000_000, eval_every=100_000, eval_episodes=10, seeds=10, checkpoint_every=100_000),
 }
+#: the walk figures' scales: 500k control steps at the small scale (walking takes longer than standing)
+WALK_SCALES = {**HUMANOID_SCALES, "small": dataclasses.replace(HUMANOID_SCALES["small"], steps=500_000)}
+#: the walk figures' two panels: walk_margin 1.0 (dm_control's dense speed reward) and 0.0 (sparse); the figures
+#: with it share their no-teacher trials (run once: mompo_sb3.experiments.trial.find_same_trial)
+WALK_SPARSITY = {"env.walk_margin": [1.0, 0.0]}
 #: the stand-based figures' two panels: dm_control's dense reward, and the sparse one (no margins: 0 until standing)
 DENSE = {"stand_margin": 0.35, "upright_margin": 1.9}
 SPARSE = {"stand_margin": 0.0, "upright_margin": 0.0}
@@ -57,8 +65,10 @@ SPARSITY = {"env": [DENSE, SPARSE]}
 
 
 def _humanoid(label: str, env_id: str, **kwargs) -> Setting:
-    """A humanoid figure's setting: :data:`HUMANOID_PRESET` with :data:`HUMANOID_AGENT` (the same update in every one)."""
-    return Setting(label, env_id, preset=HUMANOID_PRESET, agent=HUMANOID_AGENT, **kwargs)
+    """A humanoid figure's setting: :data:`HUMANOID_PRESET` with :data:`HUMANOID_AGENT` (the same update in every one),
+    and :data:`HUMANOID_TEACHER_AGENT` where it has teachers."""
+    agent = {**HUMANOID_AGENT, **(HUMANOID_TEACHER_AGENT if kwargs.get("teachers") else {})}
+    return Setting(label, env_id, preset=HUMANOID_PRESET, agent=agent, **kwargs)
 
 
 FIGURES: dict[str, Figure] = {}
@@ -85,6 +95,16 @@ _add(
         "teachers both active with epsilon_teacher = 0.1 (5 seeds); the teachers speed up learning.",
         settings=(
             *_with_and_without_line_teachers(POINT_MASS_AGENT),
+            # the same teachers with the composition figure's small task bound (the paper's figure shows two teacher
+            # curves without naming what differs between them)
+            Setting(
+                "two line teachers, epsilon_task 0.01",
+                "mompo/point_mass-origin-v0",
+                agent=POINT_MASS_AGENT,
+                teachers=LINE_TEACHERS,
+                teacher_epsilon=0.1,
+                epsilon_task=0.01,
+            ),
             Setting("SAC", "mompo/point_mass-origin-v0", algo="sac", agent={"learning_starts": 1000}),
             Setting(
                 "two line teachers, off-axis stddev x10",
@@ -213,7 +233,7 @@ _add(
 
 
 def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: TeacherSpec, label: str, grid: dict,
-                     reference: bool = False) -> Figure:  # fmt: skip
+                     reference: bool = False, scales: dict | None = None) -> Figure:  # fmt: skip
     """A humanoid figure of the paper's usual shape: no teacher against one teacher, over a grid of bounds and sparsity;
     with ``reference`` also the SAC-step preset with the teacher at 0.1 (one seed), labelled as the hybrid."""
     settings: tuple[Setting, ...] = (_humanoid("no teacher", env_id), _humanoid(label, env_id, teachers=(teacher,)))
@@ -228,7 +248,7 @@ def _teacher_vs_none(name: str, title: str, paper: str, env_id: str, teacher: Te
         paper=paper,
         settings=settings,
         grid={**grid, "teacher_epsilon": [0.01, 0.1, 1.0]},
-        scales=HUMANOID_SCALES,
+        scales=scales or HUMANOID_SCALES,
     )
 
 
@@ -250,11 +270,12 @@ _add(
         "humanoid-walk-stand-teacher",
         "humanoid walk with a stand teacher, by reward sparsity",
         "Humanoid domain, using a stand teacher (walk-stand figure): teachers speed up early learning, "
-        "with a possible later crossover.",
+        "with a possible later crossover; panels of the walk reward's sparsity (walk_margin 0: sparse).",
         "mompo/humanoid-walk-v0",
         STAND,
         "stand teacher",
-        SPARSITY,
+        WALK_SPARSITY,
+        scales=WALK_SCALES,
     )
 )
 _add(
@@ -266,7 +287,8 @@ _add(
         "mompo/humanoid-walk-v0",
         STAND_THEN_WALK,
         "stand/walk teacher",
-        {"env.walk_margin": [1.0, 0.0]},
+        WALK_SPARSITY,
+        scales=WALK_SCALES,
     )
 )
 #: the small-budget recipe of the humanoid-stand probes (docs/humanoid.md): the preset with lr 3e-4 and n-step 3,
@@ -337,7 +359,7 @@ _add(
                 teacher_epsilon="learned",
             ),
         ),
-        scales=HUMANOID_SCALES,
+        scales=WALK_SCALES,
         measures=("learned_epsilon",),
     )
 )

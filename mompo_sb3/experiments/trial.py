@@ -13,6 +13,11 @@ so far; N agent steps, taken between two rollouts, after the update of the last 
 ``checkpoint.json`` naming it (the older folder is removed only after that): run again, a killed
 or failed trial resumes from there and continues as the uninterrupted trial would (the same
 updates, the same evaluations), and the checkpoint is removed when the trial is done.
+
+A trial that another figure has already run to the end under the same output folder (the same env and its
+options, agent, teachers and bounds, seed, training steps and evaluation schedule, measures: :func:`identity`;
+labels and figures may differ) is not trained again: its files are copied in and ``reused.json`` names where
+they came from (:func:`find_same_trial`). Delete the other figure's trial folder to train it anew.
 """
 
 from __future__ import annotations
@@ -139,15 +144,72 @@ def read_result(trial_dir: Path) -> dict | None:
         return None
 
 
+#: What a trial's results depend on: every field of its record but these (names, and the budget's bookkeeping).
+_NAME_FIELDS = ("figure", "scale", "variant", "grid_values")
+_SETTING_NAME_FIELDS = ("label", "seeds", "grid_keys")
+_BUDGET_BOOKKEEPING = ("seeds", "checkpoint_every")
+#: The files a reused trial copies from the one that ran.
+REUSED_FILES = ("eval.csv", "progress.csv", "trajectories.csv", "model.zip")
+
+
+def identity(trial: Trial | dict) -> dict:
+    """The part of a trial's record that decides its results (:data:`_NAME_FIELDS` and the like left out), as JSON
+    values: two trials with the same identity train the same agent on the same env with the same seed."""
+    data = json.loads(json.dumps(trial.to_dict() if isinstance(trial, Trial) else trial, default=str))
+    for key in _NAME_FIELDS:
+        data.pop(key, None)
+    for key in _SETTING_NAME_FIELDS:
+        data.get("setting", {}).pop(key, None)
+    for key in _BUDGET_BOOKKEEPING:
+        data.get("budget", {}).pop(key, None)
+    return data
+
+
+def find_same_trial(trial: Trial, trial_dir: Path) -> Path | None:
+    """A finished trial of another figure (or setting) under the same output folder as ``trial_dir``
+    (``OUT/FIGURE/SCALE/trials/ID``) with ``trial``'s :func:`identity`, or None."""
+    if len(trial_dir.parents) < 4:
+        return None
+    out, ours = trial_dir.parents[3], identity(trial)
+    for record in sorted(out.glob("*/*/trials/*/trial.json")):
+        other = record.parent
+        if other.resolve() == trial_dir.resolve() or (other / "reused.json").is_file():
+            continue
+        result = read_result(other)
+        if result is None or result.get("status") != "done":
+            continue
+        try:
+            theirs = identity(json.loads(record.read_text()))
+        except (OSError, json.JSONDecodeError):
+            continue
+        if theirs == ours:
+            return other
+    return None
+
+
+def _reuse(trial: Trial, trial_dir: Path, donor: Path) -> dict:
+    """Copy a finished identical trial's files into ``trial_dir`` (its result last) and note where from."""
+    for name in REUSED_FILES:
+        if (donor / name).is_file():
+            shutil.copy2(donor / name, trial_dir / name)
+    _write_json(trial_dir / "reused.json", {"from": str(donor), "trial_id": json.loads((donor / "trial.json").read_text())
+                                            .get("variant", donor.name)})  # fmt: skip
+    result = {**json.loads((donor / "result.json").read_text()), "trial_id": trial.trial_id, "reused_from": str(donor)}
+    _write_json(trial_dir / "result.json", result)
+    return result
+
+
 def run_trial(
     trial: Trial,
     trial_dir: Path,
     report: Callable[[dict], None] | None = None,
     threads: int = 1,
     cache_dir: Path | None = None,
+    reuse: bool = True,
 ) -> dict:
     """Train and evaluate one trial; returns (and writes) its result. Finished trials are not redone;
-    an unfinished one with a checkpoint resumes from it.
+    an unfinished one with a checkpoint resumes from it; with ``reuse``, one that another figure already ran
+    to the end under the same output folder is copied from there (:func:`find_same_trial`).
 
     A trial that raises is recorded as ``failed`` with its message (``result.json``) and the error re-raised.
     """
@@ -158,6 +220,13 @@ def run_trial(
             report({**previous["final"], "skipped": 1})
         return previous
     (trial_dir / "trial.json").write_text(json.dumps(trial.to_dict(), indent=1, default=str))
+    donor = find_same_trial(trial, trial_dir) if reuse and not (trial_dir / "checkpoint.json").is_file() else None
+    if donor is not None:
+        print(f"  {trial.trial_id}: the same trial ran as {donor}; its results are reused", flush=True)
+        result = _reuse(trial, trial_dir, donor)
+        if report is not None:
+            report({**result["final"], "skipped": 1})
+        return result
     started = time.time()
     try:
         result = _train(trial, trial_dir, report, threads, cache_dir, started)
