@@ -495,3 +495,23 @@ def test_humanoid_teacher_settings_use_the_papers_kl_form_and_no_teacher_ones_no
             if setting.preset != "humanoid-teachers":
                 continue  # the hybrid reference row
             assert dict(setting.agent) == ({"teacher_objective": "log_ratio"} if setting.teachers else {}), setting.label
+
+
+def test_a_finished_trial_of_another_configuration_under_the_same_name_is_refused(tmp_path):
+    """A figure's setting changed under the same label (here its task bound) finds its old finished folder: an error
+    naming what differs, not the old results passed off as the new trial's."""
+    from mompo_sb3.experiments.trial import CheckpointError, run_trial
+
+    setting = Setting("ok", "mompo/point_mass-origin-v0", agent={**TINY_AGENT, "learning_starts": 50})
+    figure = Figure("f", "t", "test", (setting,), {"small": TINY})
+    (trial,) = expand(figure, "small")
+    folder = tmp_path / "f" / "small" / "trials" / trial.trial_id
+    done = run_trial(trial, folder)
+    assert run_trial(trial, folder) == done  # the same trial: skipped
+    changed = dataclasses.replace(trial, setting=dataclasses.replace(setting, epsilon_task=0.05))
+    with pytest.raises(CheckpointError, match=r"holds a finished trial of another configuration \(differs in \['setting'\]; "
+                       r"\{'setting': \['epsilon_task'\]\}\)"):  # fmt: skip
+        run_trial(changed, folder)
+    longer = dataclasses.replace(trial, budget=dataclasses.replace(TINY, steps=450))
+    with pytest.raises(CheckpointError, match=r"differs in \['budget'\]"):
+        run_trial(longer, folder)

@@ -199,6 +199,26 @@ def _reuse(trial: Trial, trial_dir: Path, donor: Path) -> dict:
     return result
 
 
+def _check_finished_is_this_trial(trial: Trial, trial_dir: Path) -> None:
+    """A finished trial's folder whose record is of another trial (the setting's agent, teachers or env changed
+    under the same name, another budget) is a :class:`CheckpointError` naming what differs: its results are not
+    this trial's."""
+    try:
+        theirs = identity(json.loads((trial_dir / "trial.json").read_text()))
+    except (OSError, json.JSONDecodeError):
+        return  # no record to compare (written by an older version): kept as it was
+    ours = identity(trial)
+    if theirs != ours:
+        keys = sorted(k for k in set(ours) | set(theirs) if ours.get(k) != theirs.get(k))
+        inner = {k: sorted(j for j in set(ours[k]) | set(theirs[k]) if ours[k].get(j) != theirs[k].get(j))
+                 for k in keys if isinstance(ours.get(k), dict) and isinstance(theirs.get(k), dict)}  # fmt: skip
+        raise CheckpointError(
+            f"trial {trial.trial_id}: {trial_dir} holds a finished trial of another configuration (differs in "
+            f"{keys}{'; ' + str(inner) if inner else ''}): move that folder away to run this trial, or give --out "
+            "another folder"
+        )
+
+
 def run_trial(
     trial: Trial,
     trial_dir: Path,
@@ -216,6 +236,7 @@ def run_trial(
     trial_dir.mkdir(parents=True, exist_ok=True)
     previous = read_result(trial_dir)
     if previous is not None and previous.get("status") == "done":
+        _check_finished_is_this_trial(trial, trial_dir)
         if report is not None:
             report({**previous["final"], "skipped": 1})
         return previous
