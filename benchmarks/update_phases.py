@@ -48,7 +48,7 @@ class Args:
     threads: int = 2
     updates: int = dataclasses.field(default=30, metadata={"help": "updates per round"})
     rounds: int = 6
-    eager: bool = dataclasses.field(default=False, metadata={"help": "compile_update=False (bf16 options kept)"})
+    eager: bool = dataclasses.field(default=False, metadata={"help": "compile='none' (bf16 options kept)"})
 
 
 class Timers:
@@ -100,7 +100,7 @@ def main() -> None:
     tune_allocator()
     overrides = dict(VARIANTS[args.variant])
     if args.eager:
-        overrides["compile_update"] = False
+        overrides["compile"] = "none"
     overrides["policy_kwargs"] = {"v_min": 0.0, "v_max": 200.0, **overrides.get("policy_kwargs", {})}
     model = MOMPO.preset(
         "small-budget", "MlpPolicy", update_speed.ShapeEnv(), **{**dict(buffer_size=20_000, n_steps=1, seed=0), **overrides}
@@ -124,7 +124,7 @@ def main() -> None:
             phases["other"].append(total - sum(timers.current.values()))
         timers.on = False
     restore()
-    mode = "eager" if args.eager else "compiled" if model.compile_update else "eager"
+    mode = "eager" if args.eager else "compiled" if model.compile == "update" else "eager"
     print(f"{args.variant} ({mode}), threads={args.threads}, batch {model.batch_size}, N={model.n_action_samples}, "
           f"{args.rounds} x {args.updates} updates; ms, medians")  # fmt: skip
     medians = {name: 1000 * statistics.median(values) for name, values in phases.items()}

@@ -31,7 +31,7 @@ off and eager.
 128x128 actor (cheaper candidates; ``-b128`` learning: humanoid run 51); ``-bf16`` and ``-b128-bf16`` run its critics'
 passes in bfloat16 (``bf16_critic``, ``bf16_target``), which pays only on a CPU with native bf16.
 Any variant's name with ``-torch-relu`` appended is that variant with torch's own ReLU modules in place of
-``mompo_sb3.policies.ReLU`` (the baseline of that change: under ``compile_update`` torch's ReLU lets the
+``mompo_sb3.policies.ReLU`` (the baseline of that change: under ``compile="update"`` torch's ReLU lets the
 partitioner save bool masks, whose Inductor CPU kernels are slow), e.g. ``--variants small-budget-simba-narrow
 small-budget-simba-narrow-torch-relu``.
 ``--no-teacher`` drops the frozen teacher (the objectives of learning from scratch). ``--sac-networks sb3``
@@ -177,7 +177,7 @@ def main() -> None:
         dict(pi=[256, 256, 256], qf=[512, 512, 256]) if args.sac_networks == "paper" else dict(pi=[256, 256], qf=[256, 256])
     )
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
-    settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16_target=True, compile_target=False)}
+    settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16_target=True, compile="none")}
     presets = {
         # the presets' own updates, over "small-budget" as every named variant is built (their keys replace its own)
         "humanoid-teachers": dict(PRESETS["humanoid-teachers"].kwargs),

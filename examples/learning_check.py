@@ -9,7 +9,7 @@
 that ``info["vector_reward"]`` carries (forward, jump); MOMPO gets one critic head and one KL
 bound per objective and no scalar task objective.
 
-``--fast`` trains with ``bf16_target``, ``bf16_critic`` and ``compile_update`` (written to
+``--fast`` trains with ``bf16_target``, ``bf16_critic`` and ``compile="update"`` (written to
 ``--out``/TASK-fast/), to compare its curve with the default fp32 one.
 
 Writes ``--out``/TASK/curve.csv (deterministic evaluations: return and, for the
@@ -78,7 +78,7 @@ class Args:
     out: Path = dataclasses.field(
         default=Path("outputs/learning_check"), metadata={"help": "(copy into docs/results deliberately)"}
     )
-    fast: bool = dataclasses.field(default=False, metadata={"help": "bf16_target, bf16_critic and compile_update"})
+    fast: bool = dataclasses.field(default=False, metadata={"help": "bf16_target, bf16_critic and compile='update'"})
     plot_only: bool = dataclasses.field(
         default=False, metadata={"help": "redraw curve.png/summary.md from an existing curve.csv"}
     )
@@ -92,7 +92,7 @@ def main() -> None:
     if args.task == "point_mass-origin":
         kwargs, support = {}, dict(v_min=0.0, v_max=100.0)
     else:
-        kwargs = dict(epsilon=None, vector_reward_epsilons=[0.1, 0.1], vector_reward_names=["forward", "jump"])
+        kwargs = dict(epsilon=None, vector_rewards={"forward": 0.1, "jump": 0.1})
         support = dict(v_min=-50.0, v_max=400.0)
     model = MOMPO("MlpPolicy", make_env(args.task), seed=args.seed, train_freq=1, learning_starts=5000,
                   policy_kwargs={**SMALL_NETS, **support}, learning_rate=3e-4, **kwargs, **(FAST_OPTIONS if args.fast else {}))  # fmt: skip

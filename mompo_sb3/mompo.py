@@ -44,6 +44,8 @@ BOOTSTRAP_POLICIES = ("target", "online")
 TRUST_REGION_POLICIES = ("sampling", "target")
 #: What acts during the ``learning_starts`` warm-up (``MOMPO(warmup_actions=...)``).
 WARMUP_ACTIONS = ("uniform", "policy")
+#: What ``torch.compile`` compiles (``MOMPO(compile=...)``).
+COMPILE_MODES = ("none", "target", "update")
 #: ``reward_scale="auto"``: the least mean absolute reward it divides by (so at most 100x), and how often (updates)
 #: it re-reads the replay buffer.
 REWARD_SCALE_FLOOR = 0.01
@@ -51,7 +53,7 @@ REWARD_SCALE_PERIOD = 1000
 
 
 class UpdateFunctions(NamedTuple):
-    """The update as ``MOMPO`` runs it: compiled (``compile_update``) or eager, and the eager originals."""
+    """The update as ``MOMPO`` runs it: compiled (``compile="update"``) or eager, and the eager originals."""
 
     config: update.UpdateConfig
     distributions: Callable[..., update.TargetPass]  # (next_obs, rewards, discounts, noise) -> TargetPass
@@ -120,9 +122,10 @@ class MOMPO(OffPolicyAlgorithm):
     :param gradient_steps: gradient steps per training round (-1: as many as transitions collected).
     :param n_steps: n-step returns for the critic target (acme's default 5; Dict observations need 1).
     :param epsilon: KL bound of the task reward objective, in (0, log N). ``None`` drops the
-        task-reward critic (then ``vector_reward_epsilons`` must give the reward objectives).
-    :param vector_reward_epsilons: one bound per entry of ``info["vector_reward"]``; each gets
-        its own critic head (names from ``vector_reward_names``, default ``reward_1``, ...).
+        task-reward critic (then ``vector_rewards`` must give the reward objectives).
+    :param vector_rewards: the bounds of the extra reward streams, one per entry of ``info["vector_reward"]``
+        in its order: a mapping name -> bound (``{"forward": 0.1, "jump": 0.05}``) or a sequence of bounds
+        (named ``reward_1``, ...); each gets its own critic head.
     :param action_penalty_epsilon: bound of the action-penalty objective
         ``-||a - clip(a)||`` (acme's default 1e-3; ``None`` disables it).
     :param value_objectives: extra :class:`~mompo_sb3.objectives.ValueObjective` (e.g. teachers).
@@ -193,14 +196,13 @@ class MOMPO(OffPolicyAlgorithm):
         faster critic training on CPUs with AMX (and GPUs with bf16); see docs/benchmarks.md for
         its measured effect on learning. The policy, the E-step and the M-step stay fp32. Accepts
         ``"auto"`` as ``bf16_target`` does (effective: ``model.bf16_critic``).
-    :param compile_target: ``torch.compile`` the bf16 evaluation (fuses the activations between
-        the bf16 products; some seconds of compilation at the first update; falls back to eager
-        with a warning if compilation fails). Applies to the ``bf16_target`` path only.
-    :param compile_update: ``torch.compile`` the rest of the update: the online critic and policy
-        passes, the E-step, the M-step and the losses, with their backward (one fused graph
-        instead of hundreds of small ops). Costs ~5-15 s of compilation at the first update
-        (2 CPU cores); falls back to eager with a warning if compilation fails. Not applied
-        with learned teacher bounds (their per-state bisection stays eager).
+    :param compile: what ``torch.compile`` compiles (falls back to eager with a warning if compilation fails):
+        ``"target"`` (default) the ``bf16_target`` evaluation alone (fuses the activations between the bf16
+        products; some seconds at the first update; nothing without ``bf16_target``); ``"update"`` the whole
+        update: the target pass, the online critic and policy passes, the E-step, the M-step and the losses,
+        with their backward (one fused graph instead of hundreds of small ops; ~5-15 s of compilation at the
+        first update on 2 CPU cores; the per-state bisection of learned teacher bounds stays eager);
+        ``"none"``: eager throughout. ``True``/``False`` mean ``"update"``/``"none"``.
     :param policy_kwargs: the policy's keywords (:class:`~mompo_sb3.policies.MOMPOPolicy`): its networks, and
         the critic's categorical support, ``v_min`` and ``v_max`` (default -150, 150; about
         ``±max|r| / (1 - gamma)``) and ``n_atoms`` (default 51), and ``epsilon_max`` (default 1.0, < log N),
@@ -241,8 +243,7 @@ class MOMPO(OffPolicyAlgorithm):
         optimize_memory_usage: bool = False,
         n_steps: int = 5,
         epsilon: float | None = 0.1,
-        vector_reward_epsilons: Sequence[float] | None = None,
-        vector_reward_names: Sequence[str] | None = None,
+        vector_rewards: Mapping[str, float] | Sequence[float] | None = None,
         action_penalty_epsilon: float | None = 1e-3,
         value_objectives: Sequence[ValueObjective] = (),
         teachers: Sequence[Any] | Mapping[str, Any] = (),
@@ -262,8 +263,7 @@ class MOMPO(OffPolicyAlgorithm):
         max_grad_norm: float = 40.0,
         bf16_target: bool | str = False,
         bf16_critic: bool | str = False,
-        compile_target: bool = True,
-        compile_update: bool = False,
+        compile: str | bool = "target",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -319,33 +319,34 @@ class MOMPO(OffPolicyAlgorithm):
         self.bf16_target_request = runtime.check_bf16_option(bf16_target, "bf16_target")
         self.bf16_critic_request = runtime.check_bf16_option(bf16_critic, "bf16_critic")
         self.bf16_target = self.bf16_critic = False
-        self.compile_target = bool(compile_target)
-        self.compile_update = bool(compile_update)
+        self.compile = compile
         teacher_objectives = build_teacher_objectives(teachers, teacher_epsilon, teacher_objective)
         self.objectives = self._build_objectives(
-            epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon,
-            [*value_objectives, *teacher_objectives],
+            epsilon, vector_rewards, action_penalty_epsilon, [*value_objectives, *teacher_objectives],
         )  # fmt: skip
         if _init_setup_model:
             self._setup_model()
 
     # ------------------------------------------------------------------ set-up
-    def _build_objectives(
-        self, epsilon, vector_reward_epsilons, vector_reward_names, action_penalty_epsilon, value_objectives
-    ):
+    def _build_objectives(self, epsilon, vector_rewards, action_penalty_epsilon, value_objectives):
         objectives: list[Objective] = []
         if epsilon is not None:
             objectives.append(RewardObjective("task", epsilon, reward_index=0))
-        vector_reward_epsilons = list(vector_reward_epsilons or [])
-        names = list(vector_reward_names) if vector_reward_names is not None else None
-        if names is not None and len(names) != len(vector_reward_epsilons):
-            raise ValueError(
-                f"vector_reward_names has {len(names)} names but vector_reward_epsilons has {len(vector_reward_epsilons)} bounds"
+        if isinstance(vector_rewards, Mapping):
+            named = [(str(name), eps) for name, eps in vector_rewards.items()]
+        elif vector_rewards is None:
+            named = []
+        elif isinstance(vector_rewards, (str, bytes)) or not isinstance(vector_rewards, Sequence):
+            raise TypeError(
+                "vector_rewards must be a mapping name -> bound or a sequence of bounds (one per entry of "
+                f'info["vector_reward"]), got {vector_rewards!r}'
             )
-        for i, eps in enumerate(vector_reward_epsilons):
-            objectives.append(RewardObjective(names[i] if names else f"reward_{i + 1}", eps, reward_index=i + 1))
+        else:
+            named = [(f"reward_{i + 1}", eps) for i, eps in enumerate(vector_rewards)]
+        for i, (name, eps) in enumerate(named):
+            objectives.append(RewardObjective(name, eps, reward_index=i + 1))
         if not objectives:
-            raise ValueError("MOMPO needs at least one reward objective: give epsilon or vector_reward_epsilons")
+            raise ValueError("MOMPO needs at least one reward objective: give epsilon or vector_rewards")
         if action_penalty_epsilon is not None:
             objectives.append(ActionPenalty(epsilon=action_penalty_epsilon))
         for objective in value_objectives:
@@ -387,6 +388,10 @@ class MOMPO(OffPolicyAlgorithm):
             raise ValueError(f"bootstrap_policy must be one of {BOOTSTRAP_POLICIES}, got {self.bootstrap_policy!r}")
         if self.trust_region_policy not in TRUST_REGION_POLICIES:
             raise ValueError(f"trust_region_policy must be one of {TRUST_REGION_POLICIES}, got {self.trust_region_policy!r}")
+        if isinstance(self.compile, bool):
+            self.compile = "update" if self.compile else "none"
+        if self.compile not in COMPILE_MODES:
+            raise ValueError(f"compile must be one of {COMPILE_MODES} (or a bool), got {self.compile!r}")
         if self.warmup_actions not in WARMUP_ACTIONS:
             raise ValueError(f"warmup_actions must be one of {WARMUP_ACTIONS}, got {self.warmup_actions!r}")
         check_critic_and_duals(self.v_min, self.v_max, self.n_atoms, self.init_temperature)
@@ -437,6 +442,9 @@ class MOMPO(OffPolicyAlgorithm):
 
     def _setup_model(self) -> None:
         self._check_saved_algorithm()
+        if "compile_update" in self.__dict__ or "compile_target" in self.__dict__:  # saved before ``compile``
+            update_, target_ = self.__dict__.pop("compile_update", False), self.__dict__.pop("compile_target", True)
+            self.compile = "update" if update_ else "target" if target_ else "none"
         self._validate()
         # Models saved before the "auto" option hold only the effective flags: those are their requests.
         for name in ("bf16_target", "bf16_critic"):
@@ -607,8 +615,8 @@ class MOMPO(OffPolicyAlgorithm):
     def _low_precision_critic(self) -> LowPrecisionCritic | AutocastCritic:
         """The bf16 evaluation of the target critic, built at the first update (after any load)."""
         if self._low_precision_target is None:
-            # Compiled on its own unless compile_update compiles it into the whole target pass.
-            compile = self.compile_target and not self.compile_update
+            # Compiled on its own unless compile="update" compiles it into the whole target pass.
+            compile = self.compile == "target"
             self._low_precision_target = low_precision_critic(self.critic_target, self.policy.torso, compile=compile)
         return self._low_precision_target
 
@@ -634,7 +642,7 @@ class MOMPO(OffPolicyAlgorithm):
 
     def _update_functions(self) -> UpdateFunctions:
         """The update's functions, built once at the first update (so after any load or change of the
-        options): ``torch.compile``d with ``compile_update`` (the losses with their backward)."""
+        options): ``torch.compile``d with ``compile="update"`` (the losses with their backward)."""
         if self._update is None:
             policy, config = self.policy, self._update_config()
             critic_samples = self._low_precision_critic() if self.bf16_target else self.critic_target.forward_samples
@@ -650,10 +658,10 @@ class MOMPO(OffPolicyAlgorithm):
                 return update.update_losses(policy, observations, actions, next_observations, target, config)
 
             compiled_distributions = compiled_losses = None
-            if self.compile_update:
+            if self.compile == "update":
                 compiled_distributions = runtime.CompiledOrEager(distributions, "the target pass")
                 if config.has_learned_bounds:
-                    warnings.warn("compile_update: the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
+                    warnings.warn("compile='update': the learned-epsilon E-step (a bisection) runs eager", stacklevel=4)
                 else:
                     compiled_losses = runtime.CompiledOrEager(losses, "the update")
             self._update = UpdateFunctions(config, compiled_distributions or distributions, compiled_losses or losses,

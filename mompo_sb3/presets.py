@@ -192,8 +192,7 @@ _SAC_NAMES = {"entropy_coef": "ent_coef", "target_update_period": "target_update
 #: MOMPO keywords without a part in SAC's update (its task objective has no E-step, bound, trust region or
 #: categorical support; its critics run eager and fp32 unless ``bf16_critic``)
 _MOMPO_ONLY = ("epsilon", "epsilon_mean", "epsilon_stddev", "reparam_weight", "soft_target", "task_fit",
-               "bootstrap_policy", "trust_region_policy", "action_penalty_epsilon", "bf16_target", "compile_target",
-               "compile_update")  # fmt: skip
+               "bootstrap_policy", "trust_region_policy", "action_penalty_epsilon", "bf16_target", "compile")  # fmt: skip
 #: policy keywords without a part in SAC's scalar critics (the categorical support)
 _MOMPO_ONLY_POLICY = ("atom_spacing", "n_atoms", "v_min", "v_max")
 #: the former SAC task step's options, which MOMPO no longer has

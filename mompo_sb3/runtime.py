@@ -30,13 +30,13 @@ _M_MMAP_THRESHOLD = -3
 
 #: The three speed options of :class:`~mompo_sb3.MOMPO` together (docs/benchmarks.md): bf16 where the
 #: device computes it natively (``"auto"``: :func:`native_bf16`), fp32 elsewhere, and the compiled update.
-FAST_OPTIONS = {"bf16_target": "auto", "bf16_critic": "auto", "compile_update": True}
+FAST_OPTIONS = {"bf16_target": "auto", "bf16_critic": "auto", "compile": "update"}
 #: Named steps from the paper's fp32 update to the fast one, as the benchmarks compare them (bf16 forced on).
 SPEED_VARIANTS = {
     "fp32": {},
     "bf16-target": {"bf16_target": True},
     "bf16-all": {"bf16_target": True, "bf16_critic": True},
-    "bf16-all-compiled": {"bf16_target": True, "bf16_critic": True, "compile_update": True},
+    "bf16-all-compiled": {"bf16_target": True, "bf16_critic": True, "compile": "update"},
 }
 
 

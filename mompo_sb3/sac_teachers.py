@@ -147,7 +147,7 @@ class SACWithTeachers(MOMPO):
             max_grad_norm=math.inf if max_grad_norm is None else float(max_grad_norm),
             bf16_target=False,
             bf16_critic=bf16_critic,
-            compile_update=False,
+            compile="none",
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs={**SAC_POLICY_KWARGS, **(policy_kwargs or {})},

@@ -11,7 +11,7 @@ An update is three steps:
 1. :func:`target_pass` (no gradient): N samples of the target policy at s', the target
    critic on the B x N pairs, the projected n-step critic target, and every objective's Q on
    the samples (:class:`TargetPass`). Its network part, :func:`target_distributions`, is
-   what ``compile_update`` compiles.
+   what ``compile="update"`` compiles.
 2. :func:`update_losses`: the critic's cross-entropy, the E-step (:func:`estep`, one temperature
    dual per objective with a fixed bound, a per-state bisection for learned bounds), the
    M-step's weighted likelihood under decoupled KL trust regions (with ``reparam_weight`` > 0,

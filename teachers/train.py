@@ -483,14 +483,15 @@ def main(argv: list[str] | None = None) -> dict:
             hyper["policy_kwargs"]["v_max"] = args.v_max
         if args.net_arch == "small":
             hyper["policy_kwargs"]["net_arch"] = dict(pi=[64, 64], qf=[128, 128])
-        model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile_target=args.bf16,
+        model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile="target" if args.bf16 else "none",
                       train_freq=args.train_freq, **hyper)  # fmt: skip
     if args.fast:  # runtime options only (built lazily at the next update), so a resumed model takes them too
         for option, value in FAST_OPTIONS.items():
+            setting: object = value
             if option.startswith("bf16_"):  # "auto": bf16 where this machine has it natively
                 setattr(model, f"{option}_request", value)
-                value = resolve_bf16(value, model.device, option)
-            setattr(model, option, value)
+                setting = resolve_bf16(value, model.device, option)
+            setattr(model, option, setting)
     if not args.export_only:  # (an export must not overwrite the run's progress.csv, nor a resumed run)
         log_dir = run_dir / f"resumed_at_{model.num_timesteps}" if args.resume and checkpoints else run_dir
         model.set_logger(configure(str(log_dir), ["csv", "stdout"] if sys.stdout.isatty() else ["csv"]))
@@ -570,7 +571,7 @@ def main(argv: list[str] | None = None) -> dict:
         record.update({
             "bf16_target": bool(model.bf16_target),
             "bf16_critic": bool(getattr(model, "bf16_critic", False)),
-            "compile_update": bool(getattr(model, "compile_update", False)),
+            "compile": str(model.compile),
             "critic_encoder": getattr(model.policy, "critic_encoder", None),
             "normalize_observations": bool(getattr(model.policy, "normalize_observations", False)),
             "n_atoms": int(model.n_atoms),

@@ -67,7 +67,7 @@ def gradients(losses, model):
 
 @pytest.mark.parametrize("bf16", [False, True], ids=["fp32", "bf16"])
 def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path, bf16):
-    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile_update=True, bf16_target=bf16, bf16_critic=bf16, **SMALL)
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile="update", bf16_target=bf16, bf16_critic=bf16, **SMALL)
     rtol = 2e-2 if bf16 else 1e-4  # bf16: rounding happens at other points in the fused kernels
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
@@ -104,7 +104,7 @@ def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path
     assert model._update_functions() is functions and functions.losses.active and functions.distributions.active
     model.save(tmp_path / "compiled")
     loaded = MOMPO.load(tmp_path / "compiled", env=model.get_env())
-    assert loaded.compile_update and loaded._update is None  # rebuilt at its first update
+    assert loaded.compile == "update" and loaded._update is None  # rebuilt at its first update
     obs = model.get_env().reset()
     np.testing.assert_allclose(
         model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0], rtol=1e-6
@@ -133,7 +133,7 @@ def test_compiled_update_with_dict_observations_or_a_teacher(tmp_path, dict_obs)
     if not dict_obs:  # teachers read Box observations
         MOMPO(policy, env, seed=1, **SMALL).save(tmp_path / "teacher")
         teachers = [Teacher.load(tmp_path / "teacher.zip")]
-    model = MOMPO(policy, env, n_steps=1, seed=0, compile_update=True, bf16_target=True, teachers=teachers, **SMALL)
+    model = MOMPO(policy, env, n_steps=1, seed=0, compile="update", bf16_target=True, teachers=teachers, **SMALL)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
         model.learn(120)
@@ -147,7 +147,7 @@ def test_compiled_update_with_learned_bounds_warns_and_runs_eager(tmp_path):
     from mompo_sb3.teachers import Teacher
 
     MOMPO("MlpPolicy", "Pendulum-v1", seed=1, **SMALL).save(tmp_path / "teacher")
-    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile_update=True, teacher_epsilon="learned",
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile="update", teacher_epsilon="learned",
                   teachers=[Teacher.load(tmp_path / "teacher.zip")], **SMALL)  # fmt: skip
     with pytest.warns(UserWarning, match="learned-epsilon E-step .* runs eager"):
         model.learn(70)

@@ -23,8 +23,7 @@ SMALL = {
         "net_arch": {"pi": [32, 32], "qf": [32]},
         "critic_encoder": {"width": 32, "blocks": 1, "expansion": 2, "action_input": "encoder"},
     },
-    "compile_update": False,
-    "compile_target": False,
+    "compile": "none",
 }
 
 

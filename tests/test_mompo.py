@@ -144,8 +144,8 @@ class VectorRewardPendulum(gym.Wrapper):
 
 
 def test_vector_reward_objectives_get_their_own_heads():
-    model = MOMPO("MlpPolicy", VectorRewardPendulum(), epsilon=None, vector_reward_epsilons=[0.1, 0.05],
-                  vector_reward_names=["swing", "effort"], **{**SMALL, "seed": 0})  # fmt: skip
+    model = MOMPO("MlpPolicy", VectorRewardPendulum(), epsilon=None, vector_rewards={"swing": 0.1, "effort": 0.05},
+                  **{**SMALL, "seed": 0})  # fmt: skip
     assert model.policy.critic.n_heads == 2
     model.learn(150)
     assert "train/effort/temperature" in model.logger.name_to_value
@@ -155,7 +155,7 @@ def test_vector_reward_objectives_get_their_own_heads():
 
 
 def test_vector_reward_of_wrong_length_is_refused():
-    model = MOMPO("MlpPolicy", VectorRewardPendulum(length=3), vector_reward_epsilons=[0.1, 0.1], **{**SMALL, "seed": 0})
+    model = MOMPO("MlpPolicy", VectorRewardPendulum(length=3), vector_rewards=[0.1, 0.1], **{**SMALL, "seed": 0})
     with pytest.raises(ValueError, match="has length 3, expected 2"):
         model.learn(60)
 
@@ -171,7 +171,8 @@ def test_vector_reward_of_wrong_length_is_refused():
         ({"policy_kwargs": {"v_min": 10.0, "v_max": 10.0}}, "v_min must be < v_max"),
         ({"policy_kwargs": {"v_max": "100"}}, r"policy_kwargs v_max='100' must be a number"),
         ({"tau": 0.0}, r"tau must lie in \(0, 1\]"),
-        ({"vector_reward_epsilons": [0.1], "vector_reward_names": ["a", "b"]}, "2 names"),
+        ({"vector_rewards": {"task": 0.1}}, r"objective names must be unique, got \['task', 'task'"),
+        ({"compile": "all"}, r"compile must be one of \('none', 'target', 'update'\)"),
     ],
 )
 def test_bad_hyperparameters_are_named(kwargs, message):

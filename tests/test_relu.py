@@ -126,7 +126,7 @@ def test_compiled_training_is_the_same_with_torch_relu():
             policy_kwargs={"net_arch": {"pi": [32, 32], "qf": [32]},
                            "critic_encoder": {"width": 16, "blocks": 1, "expansion": 4, "action_input": "encoder"}},
         )  # fmt: skip
-        assert model.compile_update
+        assert model.compile == "update"
         if torch_relu:
             assert use_torch_relu(model.policy) > 0
         model.learn(96)

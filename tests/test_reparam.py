@@ -96,7 +96,7 @@ def test_bad_reparam_weight_is_named(value):
 
 def test_reparam_weight_needs_the_task_objective():
     with pytest.raises(ValueError, match="needs the task objective"):
-        MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", epsilon=None, vector_reward_epsilons=[0.1], reparam_weight=1.0)
+        MOMPO("MlpPolicy", "mompo/point_mass-origin-v0", epsilon=None, vector_rewards=[0.1], reparam_weight=1.0)
 
 
 def test_reparam_weight_survives_save_and_load(tmp_path):
@@ -108,7 +108,7 @@ def test_reparam_weight_survives_save_and_load(tmp_path):
 def test_compiled_update_with_the_pathwise_term_stays_compiled_and_matches_eager_elsewhere():
     import warnings
 
-    model = small_model(seed=0, reparam_weight=1.0, compile_update=True, bf16_target=True, bf16_critic=True)
+    model = small_model(seed=0, reparam_weight=1.0, compile="update", bf16_target=True, bf16_critic=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
         model.learn(80)

@@ -192,8 +192,21 @@ def test_mompo_signature_holds_sb3s_mo_mpos_and_the_speed_options_only():
     from mompo_sb3 import SACWithTeachers
 
     params = set(inspect.signature(MOMPO.__init__).parameters) - {"self"}
-    assert len(params) <= 46, sorted(params)
-    # the critic's shape is the policy's (policy_kwargs), the CPU settings the process's (mompo_sb3.runtime)
-    moved = {"v_min", "v_max", "n_atoms", "teacher_epsilon_max", "flush_denormal", "tune_allocator"}
+    assert len(params) <= 44, sorted(params)
+    # the critic's shape is the policy's (policy_kwargs), the CPU settings the process's (mompo_sb3.runtime);
+    # one keyword for what is compiled, one for the extra reward streams
+    moved = {"v_min", "v_max", "n_atoms", "teacher_epsilon_max", "flush_denormal", "tune_allocator", "compile_target",
+             "compile_update", "vector_reward_epsilons", "vector_reward_names"}  # fmt: skip
     assert not params & moved
     assert not set(inspect.signature(SACWithTeachers.__init__).parameters) & moved
+
+
+def test_a_model_saved_with_the_former_compile_flags_loads_with_their_compile_mode():
+    """The shipped line teacher was saved with ``compile_target=False, compile_update=False``: it loads as
+    ``compile="none"``, without the old attributes."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "teachers" / "zoo" / "point_mass-line-x.zip"
+    model = MOMPO.load(path)
+    assert model.compile == "none"
+    assert "compile_update" not in model.__dict__ and "compile_target" not in model.__dict__

@@ -327,7 +327,7 @@ def test_small_budget_preset_builds_its_env_and_fits_the_support():
     assert (model.v_min, model.n_atoms) == (0.0, 101)
     assert model.v_max == pytest.approx(2 / (1 - 0.99))
     assert isinstance(model.critic, EncodedCritic) and model.policy.obs_normalizer is not None
-    assert model.compile_update and model.bf16_target_request == model.bf16_critic_request == "auto"
+    assert model.compile == "update" and model.bf16_target_request == model.bf16_critic_request == "auto"
     assert model.bf16_target == model.bf16_critic == native_bf16(model.device)  # bf16 where the CPU has it natively
     atoms = model.policy.atoms
     assert model.policy.atom_spacing == "symlog" and float(atoms[1] - atoms[0]) < 0.01 and float(atoms[-1]) == 200.0
@@ -364,7 +364,7 @@ def test_small_budget_preset_learns_pendulum():
         "small-budget", "MlpPolicy", "Pendulum-v1", seed=0, n_steps=1, learning_rate=3e-4,
         policy_kwargs=dict(critic_encoder={"width": 64, "blocks": 1, "expansion": 2}, net_arch=dict(pi=[64, 64], qf=[64]),
                            v_min=-1700.0, v_max=0.0),
-        compile_update=False, learning_starts=500, batch_size=64, train_freq=1, buffer_size=20_000,
+        compile="none", learning_starts=500, batch_size=64, train_freq=1, buffer_size=20_000,
         target_update_period=50, n_action_samples=8,
     )  # fmt: skip
     assert model.policy.atom_spacing == "symlog" and model.policy.obs_normalizer is not None

@@ -68,7 +68,7 @@ def test_preset_loop_times_the_steps_after_the_warmup_alone():
     times only the agent steps past the warm-up; a warm-up inside ``learning_starts`` is refused, naming both."""
     import preset_loop
 
-    cheap = {"learning_starts": 40, "batch_size": 16, "compile_update": False, "buffer_size": 1000}
+    cheap = {"learning_starts": 40, "batch_size": 16, "compile": "none", "buffer_size": 1000}
     seconds = preset_loop.seconds_per_1000("small-budget-simba-narrow-e2", cheap, warmup=50, steps=20, seed=0)
     assert 0 < seconds < 1e4
     with pytest.raises(ValueError, match=r"--warmup 30 must exceed the preset's learning_starts \(40\)"):

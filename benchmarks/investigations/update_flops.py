@@ -100,7 +100,7 @@ def main() -> None:
             model = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, seed=0,
                         policy_kwargs=dict(net_arch=dict(pi=[256, 256], qf=[256, 256])))  # fmt: skip
         else:
-            overrides = {**common, **VARIANTS[name], **({"compile_update": False} if eager else {})}
+            overrides = {**common, **VARIANTS[name], **({"compile": "none"} if eager else {})}
             overrides["policy_kwargs"] = {"v_min": 0.0, "v_max": 200.0, **overrides.get("policy_kwargs", {})}
             model = MOMPO.preset("small-budget", "MlpPolicy", env, **overrides)
         update_speed.fill(model, 5000, rng)

@@ -102,7 +102,7 @@ def run_variants() -> dict[str, dict[str, Any]]:
     lean_encoder = {"critic_encoder": {"width": 256, "blocks": 2, "expansion": 2}}
     return {
         "small-budget": {},
-        "small-budget-fp32": dict(bf16_target=False, bf16_critic=False, compile_update=False),
+        "small-budget-fp32": dict(bf16_target=False, bf16_critic=False, compile="none"),
         # cheaper variants (not the preset's, not measured for learning): fewer action samples, a narrower block
         "small-budget-n10": dict(n_action_samples=10),
         "small-budget-expansion2": dict(policy_kwargs=lean_encoder),
@@ -129,6 +129,6 @@ def run_variants() -> dict[str, dict[str, Any]]:
         # forced off (compiled), and fp32 eager
         "small-budget-sac-bf16": {**SAC_UPDATE_KWARGS, "bf16_target": True, "bf16_critic": True},
         "small-budget-sac-fp32-compiled": {**SAC_UPDATE_KWARGS, "bf16_target": False, "bf16_critic": False},
-        "small-budget-sac-fp32": {**SAC_UPDATE_KWARGS, "bf16_target": False, "bf16_critic": False, "compile_update": False},
+        "small-budget-sac-fp32": {**SAC_UPDATE_KWARGS, "bf16_target": False, "bf16_critic": False, "compile": "none"},
         **SAC_PRESET_LEVERS,
     }
