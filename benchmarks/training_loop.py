@@ -5,7 +5,7 @@ n-step 5, one gradient step per 8 environment transitions (samples per insert 32
 env steps/s of ``model.learn`` after the warm-up (``learning_starts`` and compilation), with
 ``--n-envs`` environments in a DummyVecEnv (``train_freq`` = 8 / n_envs vector steps, so
 still 8 transitions per update). Variants: ``fp32`` (the defaults), ``bf16-target``
-(``bf16_target=True``), ``bf16-all`` (+ ``bf16_critic=True``), ``bf16-all-compiled``
+(``bf16="target"``), ``bf16-all`` (``bf16=True``), ``bf16-all-compiled``
 (+ ``compile="update"``).
 
     python benchmarks/training_loop.py --steps 8000 --n-envs 1 4

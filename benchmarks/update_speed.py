@@ -177,7 +177,7 @@ def main() -> None:
         dict(pi=[256, 256, 256], qf=[512, 512, 256]) if args.sac_networks == "paper" else dict(pi=[256, 256], qf=[256, 256])
     )
     sac = SAC("MlpPolicy", env, batch_size=256, buffer_size=20_000, policy_kwargs=dict(net_arch=net_arch), seed=0)
-    settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16_target=True, compile="none")}
+    settings = {**SPEED_VARIANTS, "bf16-target-eager": dict(bf16="target", compile="none")}
     presets = {
         # the presets' own updates, over "small-budget" as every named variant is built (their keys replace its own)
         "humanoid-teachers": dict(PRESETS["humanoid-teachers"].kwargs),

@@ -9,7 +9,7 @@
 that ``info["vector_reward"]`` carries (forward, jump); MOMPO gets one critic head and one KL
 bound per objective and no scalar task objective.
 
-``--fast`` trains with ``bf16_target``, ``bf16_critic`` and ``compile="update"`` (written to
+``--fast`` trains with ``bf16="auto"`` and ``compile="update"`` (written to
 ``--out``/TASK-fast/), to compare its curve with the default fp32 one.
 
 Writes ``--out``/TASK/curve.csv (deterministic evaluations: return and, for the
@@ -78,7 +78,7 @@ class Args:
     out: Path = dataclasses.field(
         default=Path("outputs/learning_check"), metadata={"help": "(copy into docs/results deliberately)"}
     )
-    fast: bool = dataclasses.field(default=False, metadata={"help": "bf16_target, bf16_critic and compile='update'"})
+    fast: bool = dataclasses.field(default=False, metadata={"help": "bf16='auto' and compile='update'"})
     plot_only: bool = dataclasses.field(
         default=False, metadata={"help": "redraw curve.png/summary.md from an existing curve.csv"}
     )

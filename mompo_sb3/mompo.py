@@ -183,19 +183,17 @@ class MOMPO(OffPolicyAlgorithm):
     :param dual_learning_rate: Adam learning rate of temperatures and alphas.
     :param target_update_period: updates between target updates.
     :param max_grad_norm: global gradient-norm clipping of policy and critic (acme: 40).
-    :param bf16_target: evaluate the target critic over the B·N sampled pairs with bfloat16
-        matrix products (a bf16 snapshot of the target, refreshed at each target update; fp32
-        activations). Several times faster on CPUs with AMX; see docs/benchmarks.md for its
-        measured effect on learning. ``"auto"``: bf16 where the device has it natively
-        (:func:`mompo_sb3.runtime.native_bf16`: AVX512-BF16/AMX CPUs, bf16 GPUs), fp32 elsewhere, decided
-        again when a saved model is loaded; ``True`` on a device that emulates bf16 (AVX2-only CPUs:
-        ~10x slower than fp32) warns. The effective setting is ``model.bf16_target``, the request
-        ``model.bf16_target_request``.
-    :param bf16_critic: run the online critic's forward and backward (batch B) under bfloat16
-        autocast: matrix products in bf16, fp32 master weights, optimizer and loss. About 2x
-        faster critic training on CPUs with AMX (and GPUs with bf16); see docs/benchmarks.md for
-        its measured effect on learning. The policy, the E-step and the M-step stay fp32. Accepts
-        ``"auto"`` as ``bf16_target`` does (effective: ``model.bf16_critic``).
+    :param bf16: which of the update's passes run in bfloat16 (:func:`mompo_sb3.runtime.bf16_requests`): ``False``
+        (default, fp32 throughout); ``"target"``: the target critic over the B·N sampled pairs with bfloat16 matrix
+        products (a bf16 snapshot of the target, refreshed at each target update; fp32 activations; several times
+        faster on CPUs with AMX); ``"critic"``: the online critic's forward and backward (batch B) under bfloat16
+        autocast (fp32 master weights, optimizer and loss; about 2x faster critic training with AMX or a bf16 GPU);
+        ``True``: both; ``"auto"``: both where the device has bf16 natively (:func:`mompo_sb3.runtime.native_bf16`:
+        AVX512-BF16/AMX CPUs, bf16 GPUs), fp32 elsewhere, decided again when a saved model is loaded; or a mapping
+        part -> ``True``/``False``/``"auto"``. A part forced on a device that emulates bf16 (AVX2-only CPUs: ~10x
+        slower than fp32) warns. The policy, the E-step and the M-step stay fp32. bf16 costs learning where rewards
+        are small (docs/benchmarks.md). The effective settings are ``model.bf16_target`` and ``model.bf16_critic``,
+        the requests ``model.bf16_target_request`` and ``model.bf16_critic_request``.
     :param compile: what ``torch.compile`` compiles (falls back to eager with a warning if compilation fails):
         ``"target"`` (default) the ``bf16_target`` evaluation alone (fuses the activations between the bf16
         products; some seconds at the first update; nothing without ``bf16_target``); ``"update"`` the whole
@@ -261,8 +259,7 @@ class MOMPO(OffPolicyAlgorithm):
         dual_learning_rate: float = 1e-2,
         target_update_period: int = 100,
         max_grad_norm: float = 40.0,
-        bf16_target: bool | str = False,
-        bf16_critic: bool | str = False,
+        bf16: bool | str | Mapping[str, bool | str] = False,
         compile: str | bool = "target",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -316,8 +313,8 @@ class MOMPO(OffPolicyAlgorithm):
         self.max_grad_norm = float(max_grad_norm)
         # What was asked (True, False or "auto"); the effective flags self.bf16_target / self.bf16_critic
         # are resolved for the device in _setup_model (again at load: a model moves between machines).
-        self.bf16_target_request = runtime.check_bf16_option(bf16_target, "bf16_target")
-        self.bf16_critic_request = runtime.check_bf16_option(bf16_critic, "bf16_critic")
+        requests = runtime.bf16_requests(bf16)
+        self.bf16_target_request, self.bf16_critic_request = requests["target"], requests["critic"]
         self.bf16_target = self.bf16_critic = False
         self.compile = compile
         teacher_objectives = build_teacher_objectives(teachers, teacher_epsilon, teacher_objective)
@@ -802,7 +799,10 @@ class MOMPO(OffPolicyAlgorithm):
 
     @classmethod
     def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False, force_reset=True, **kwargs):
-        for name in ("bf16_target", "bf16_critic"):  # a new request (True, False, "auto"), resolved for this device
+        if "bf16" in kwargs:  # a new request (as the constructor's ``bf16``), resolved for this device
+            for part, request in runtime.bf16_requests(kwargs.pop("bf16")).items():
+                kwargs[f"bf16_{part}_request"] = request
+        for name in ("bf16_target", "bf16_critic"):  # the same, one part at a time
             if name in kwargs:
                 kwargs[f"{name}_request"] = runtime.check_bf16_option(kwargs.pop(name), name)
         if isinstance(env, str):  # an env id, as the constructor takes (SB3's load wants an env)

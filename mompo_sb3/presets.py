@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from mompo_sb3.runtime import FAST_OPTIONS
+from mompo_sb3.runtime import FAST_OPTIONS, bf16_requests
 
 if TYPE_CHECKING:
     from mompo_sb3.mompo import MOMPO
@@ -131,8 +131,7 @@ SIMBA_KWARGS: dict[str, Any] = {
         "critic_encoder": {"width": 256, "blocks": 1, "expansion": 2, "action_input": "encoder"},
         "net_arch": {"pi": [256, 256], "qf": [256]},
     },
-    "bf16_target": False,
-    "bf16_critic": False,
+    "bf16": False,
 }
 
 
@@ -192,7 +191,7 @@ _SAC_NAMES = {"entropy_coef": "ent_coef", "target_update_period": "target_update
 #: MOMPO keywords without a part in SAC's update (its task objective has no E-step, bound, trust region or
 #: categorical support; its critics run eager and fp32 unless ``bf16_critic``)
 _MOMPO_ONLY = ("epsilon", "epsilon_mean", "epsilon_stddev", "reparam_weight", "soft_target", "task_fit",
-               "bootstrap_policy", "trust_region_policy", "action_penalty_epsilon", "bf16_target", "compile")  # fmt: skip
+               "bootstrap_policy", "trust_region_policy", "action_penalty_epsilon", "compile")  # fmt: skip
 #: policy keywords without a part in SAC's scalar critics (the categorical support)
 _MOMPO_ONLY_POLICY = ("atom_spacing", "n_atoms", "v_min", "v_max")
 #: the former SAC task step's options, which MOMPO no longer has
@@ -203,7 +202,10 @@ def sac_kwargs(former: Mapping[str, Any]) -> dict[str, Any]:
     """SACWithTeachers' keyword arguments for a configuration written for MOMPO's former SAC task step
     (``entropy_coef``, ``task_fit=False``, ...): the same networks, budget, replay and reward scaling, with the
     gradient clipping at MOMPO's default (40) where it gave none."""
-    kwargs = {_SAC_NAMES.get(k, k): v for k, v in former.items() if k not in _MOMPO_ONLY and k != "policy_kwargs"}
+    kwargs = {_SAC_NAMES.get(k, k): v for k, v in former.items()
+              if k not in _MOMPO_ONLY and k not in ("policy_kwargs", "bf16")}  # fmt: skip
+    if "bf16" in former:  # SAC's critics are its only bf16 part
+        kwargs["bf16_critic"] = bf16_requests(former["bf16"])["critic"]
     kwargs.setdefault("max_grad_norm", 40.0)
     kwargs["policy_kwargs"] = {k: v for k, v in former.get("policy_kwargs", {}).items() if k not in _MOMPO_ONLY_POLICY}
     return kwargs

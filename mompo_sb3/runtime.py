@@ -19,7 +19,7 @@ import dataclasses
 import functools
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import torch as th
@@ -30,13 +30,13 @@ _M_MMAP_THRESHOLD = -3
 
 #: The three speed options of :class:`~mompo_sb3.MOMPO` together (docs/benchmarks.md): bf16 where the
 #: device computes it natively (``"auto"``: :func:`native_bf16`), fp32 elsewhere, and the compiled update.
-FAST_OPTIONS = {"bf16_target": "auto", "bf16_critic": "auto", "compile": "update"}
+FAST_OPTIONS = {"bf16": "auto", "compile": "update"}
 #: Named steps from the paper's fp32 update to the fast one, as the benchmarks compare them (bf16 forced on).
 SPEED_VARIANTS = {
     "fp32": {},
-    "bf16-target": {"bf16_target": True},
-    "bf16-all": {"bf16_target": True, "bf16_critic": True},
-    "bf16-all-compiled": {"bf16_target": True, "bf16_critic": True, "compile": "update"},
+    "bf16-target": {"bf16": "target"},
+    "bf16-all": {"bf16": True},
+    "bf16-all-compiled": {"bf16": True, "compile": "update"},
 }
 
 
@@ -63,6 +63,31 @@ def check_bf16_option(value: object, name: str) -> bool | str:
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     raise ValueError(f"{name}={value!r} is not allowed; use True, False or 'auto' (bf16 where the device has it natively)")
+
+
+#: The parts of MOMPO's update that ``MOMPO(bf16=...)`` can run in bfloat16: the target critic's pass over the B x N
+#: sampled pairs, and the online critic's forward and backward.
+BF16_PARTS = ("target", "critic")
+
+
+def bf16_requests(value: object) -> dict[str, bool | str]:
+    """``MOMPO(bf16=value)`` as one request (True, False or ``"auto"``) per part of :data:`BF16_PARTS`: ``False``
+    none, ``True`` both, ``"auto"`` both where the device has bf16 natively, ``"target"`` or ``"critic"`` that part
+    alone, or a mapping part -> request (``{"target": "auto"}``). Anything else is a ValueError naming it."""
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - set(BF16_PARTS), key=str)
+        if unknown:
+            raise ValueError(f"bf16={dict(value)!r}: unknown part(s) {unknown}; the parts are {BF16_PARTS}")
+        return {part: check_bf16_option(value.get(part, False), f"bf16_{part}") for part in BF16_PARTS}
+    if isinstance(value, str) and value in BF16_PARTS:
+        return {part: part == value for part in BF16_PARTS}
+    if (isinstance(value, str) and value == "auto") or isinstance(value, (bool, np.bool_)):
+        request = check_bf16_option(value, "bf16")
+        return dict.fromkeys(BF16_PARTS, request)
+    raise ValueError(
+        f"bf16={value!r} is not allowed; use False, True (the target pass and the online critic), 'auto' (both, where "
+        f"the device has bf16 natively), one part of {BF16_PARTS}, or a mapping part -> True/False/'auto'"
+    )
 
 
 def resolve_bf16(value: object, device: th.device | str, name: str) -> bool:

@@ -50,7 +50,7 @@ from mompo_envs import check_action_repeat
 from mompo_sb3 import MOMPO
 from mompo_sb3.evaluation import run_episodes
 from mompo_sb3.presets import get_preset, preset_env_kwargs
-from mompo_sb3.runtime import FAST_OPTIONS, resolve_bf16
+from mompo_sb3.runtime import FAST_OPTIONS, bf16_requests, resolve_bf16
 
 
 def evaluate(model: BaseAlgorithm, env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
@@ -483,15 +483,13 @@ def main(argv: list[str] | None = None) -> dict:
             hyper["policy_kwargs"]["v_max"] = args.v_max
         if args.net_arch == "small":
             hyper["policy_kwargs"]["net_arch"] = dict(pi=[64, 64], qf=[128, 128])
-        model = MOMPO("MlpPolicy", env, seed=args.seed, bf16_target=args.bf16, compile="target" if args.bf16 else "none",
+        model = MOMPO("MlpPolicy", env, seed=args.seed, bf16="target" if args.bf16 else False, compile="target" if args.bf16 else "none",
                       train_freq=args.train_freq, **hyper)  # fmt: skip
     if args.fast:  # runtime options only (built lazily at the next update), so a resumed model takes them too
-        for option, value in FAST_OPTIONS.items():
-            setting: object = value
-            if option.startswith("bf16_"):  # "auto": bf16 where this machine has it natively
-                setattr(model, f"{option}_request", value)
-                setting = resolve_bf16(value, model.device, option)
-            setattr(model, option, setting)
+        for part, request in bf16_requests(FAST_OPTIONS["bf16"]).items():  # "auto": bf16 where this machine has it
+            setattr(model, f"bf16_{part}_request", request)
+            setattr(model, f"bf16_{part}", resolve_bf16(request, model.device, f"bf16_{part}"))
+        setattr(model, "compile", FAST_OPTIONS["compile"])  # noqa: B010  (any MOMPO-family model)
     if not args.export_only:  # (an export must not overwrite the run's progress.csv, nor a resumed run)
         log_dir = run_dir / f"resumed_at_{model.num_timesteps}" if args.resume and checkpoints else run_dir
         model.set_logger(configure(str(log_dir), ["csv", "stdout"] if sys.stdout.isatty() else ["csv"]))

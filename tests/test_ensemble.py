@@ -22,7 +22,7 @@ def twin(request):
     if request.param == "encoded":
         policy_kwargs.update(critic_encoder=ENCODED, net_arch=dict(pi=[32, 32], qf=[32]))
     model = small_model(seed=0, policy_kwargs=policy_kwargs, reparam_weight=1.0,
-                        bf16_target=True, compile="none")  # fmt: skip
+                        bf16="target", compile="none")  # fmt: skip
     model.learn(150)
     return model
 

@@ -67,7 +67,7 @@ def gradients(losses, model):
 
 @pytest.mark.parametrize("bf16", [False, True], ids=["fp32", "bf16"])
 def test_compiled_update_equals_the_eager_update_and_does_not_recompile(tmp_path, bf16):
-    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile="update", bf16_target=bf16, bf16_critic=bf16, **SMALL)
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, compile="update", bf16=bf16, **SMALL)
     rtol = 2e-2 if bf16 else 1e-4  # bf16: rounding happens at other points in the fused kernels
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
@@ -133,7 +133,7 @@ def test_compiled_update_with_dict_observations_or_a_teacher(tmp_path, dict_obs)
     if not dict_obs:  # teachers read Box observations
         MOMPO(policy, env, seed=1, **SMALL).save(tmp_path / "teacher")
         teachers = [Teacher.load(tmp_path / "teacher.zip")]
-    model = MOMPO(policy, env, n_steps=1, seed=0, compile="update", bf16_target=True, teachers=teachers, **SMALL)
+    model = MOMPO(policy, env, n_steps=1, seed=0, compile="update", bf16="target", teachers=teachers, **SMALL)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
         model.learn(120)
@@ -161,7 +161,7 @@ def test_auto_bf16_follows_the_device_and_is_decided_again_at_load(native, monke
     from mompo_sb3 import runtime
 
     monkeypatch.setattr(runtime, "native_bf16", lambda device="cpu": native)
-    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, bf16_target="auto", bf16_critic="auto", **SMALL)
+    model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, bf16="auto", **SMALL)
     assert (model.bf16_target, model.bf16_critic) == (native, native)
     assert (model.bf16_target_request, model.bf16_critic_request) == ("auto", "auto")
     model.save(tmp_path / "m.zip")
@@ -171,6 +171,8 @@ def test_auto_bf16_follows_the_device_and_is_decided_again_at_load(native, monke
     assert loaded.bf16_target_request == "auto"
     off = MOMPO.load(tmp_path / "m.zip", bf16_target=False)  # a new request at load wins over the saved one
     assert off.bf16_target is False and off.bf16_target_request is False and off.bf16_critic == (not native)
+    fp32 = MOMPO.load(tmp_path / "m.zip", bf16=False)  # the constructor's form, both parts
+    assert (fp32.bf16_target, fp32.bf16_critic, fp32.bf16_critic_request) == (False, False, False)
 
 
 def test_forced_bf16_on_a_device_without_it_warns_and_stays_on(monkeypatch):
@@ -178,14 +180,23 @@ def test_forced_bf16_on_a_device_without_it_warns_and_stays_on(monkeypatch):
 
     monkeypatch.setattr(runtime, "native_bf16", lambda device="cpu": False)
     with pytest.warns(UserWarning, match=r"bf16_critic=True on a device without native bf16.*'auto' picks fp32"):
-        model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, bf16_critic=True, **SMALL)
+        model = MOMPO("MlpPolicy", "Pendulum-v1", seed=0, bf16="critic", **SMALL)
     assert model.bf16_critic is True and model.bf16_target is False
 
 
 @pytest.mark.parametrize("value", ["yes", 1, None, 0.5])
 def test_a_bad_bf16_option_names_the_value(value):
-    with pytest.raises(ValueError, match=rf"bf16_target={value!r} is not allowed; use True, False or 'auto'"):
-        MOMPO("MlpPolicy", "Pendulum-v1", bf16_target=value, **SMALL)
+    with pytest.raises(ValueError, match=rf"bf16={value!r} is not allowed; use False, True .*'auto'"):
+        MOMPO("MlpPolicy", "Pendulum-v1", bf16=value, **SMALL)
+
+
+def test_bf16_by_part():
+    model = MOMPO("MlpPolicy", "Pendulum-v1", bf16={"target": "auto"}, **SMALL)
+    assert (model.bf16_target_request, model.bf16_critic_request) == ("auto", False)
+    with pytest.raises(ValueError, match=r"unknown part\(s\) \['policy'\]; the parts are \('target', 'critic'\)"):
+        MOMPO("MlpPolicy", "Pendulum-v1", bf16={"policy": True}, **SMALL)
+    with pytest.raises(ValueError, match=r"bf16_critic='on' is not allowed; use True, False or 'auto'"):
+        MOMPO("MlpPolicy", "Pendulum-v1", bf16={"critic": "on"}, **SMALL)
 
 
 def test_native_bf16_reports_the_cpu_flags():

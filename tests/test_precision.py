@@ -23,7 +23,7 @@ def test_low_precision_critic_matches_fp32():
 
 
 def test_bf16_model_refreshes_its_snapshot_at_target_updates():
-    model = MOMPO("MlpPolicy", "Pendulum-v1", bf16_target=True, learning_starts=50, batch_size=32, train_freq=1,
+    model = MOMPO("MlpPolicy", "Pendulum-v1", bf16="target", learning_starts=50, batch_size=32, train_freq=1,
                   n_action_samples=4, target_update_period=10, seed=0,
                   policy_kwargs=dict(net_arch=dict(pi=[16], qf=[16])))  # fmt: skip
     model.learn(110)  # 60 updates: the last one is a target update

@@ -108,7 +108,7 @@ def test_reparam_weight_survives_save_and_load(tmp_path):
 def test_compiled_update_with_the_pathwise_term_stays_compiled_and_matches_eager_elsewhere():
     import warnings
 
-    model = small_model(seed=0, reparam_weight=1.0, compile="update", bf16_target=True, bf16_critic=True)
+    model = small_model(seed=0, reparam_weight=1.0, compile="update", bf16=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # a fallback to eager would warn
         model.learn(80)

@@ -167,9 +167,9 @@ def test_a_relu_teacher_with_the_wrong_layer_shape_is_refused(tmp_path):
 
 
 def test_bf16_target_of_a_relu_critic_runs_under_autocast_and_matches_fp32():
-    model = sac_networks(bf16_target=True, policy_kwargs={**NETS, "torso": "relu"})  # one categorical MLP critic
+    model = sac_networks(bf16="target", policy_kwargs={**NETS, "torso": "relu"})  # one categorical MLP critic
     assert isinstance(model._low_precision_critic(), AutocastCritic)
-    assert isinstance(small_model(seed=0, bf16_target=True)._low_precision_critic(), LowPrecisionCritic)
+    assert isinstance(small_model(seed=0, bf16="target")._low_precision_critic(), LowPrecisionCritic)
     model.learn(120)
     features, actions = th.randn(16, 3), th.rand(4, 16, 1) * 2 - 1
     with th.no_grad():

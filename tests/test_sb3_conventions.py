@@ -192,13 +192,13 @@ def test_mompo_signature_holds_sb3s_mo_mpos_and_the_speed_options_only():
     from mompo_sb3 import SACWithTeachers
 
     params = set(inspect.signature(MOMPO.__init__).parameters) - {"self"}
-    assert len(params) <= 44, sorted(params)
+    assert len(params) <= 43, sorted(params)
     # the critic's shape is the policy's (policy_kwargs), the CPU settings the process's (mompo_sb3.runtime);
-    # one keyword for what is compiled, one for the extra reward streams
+    # one keyword each for what runs in bf16, what is compiled, and the extra reward streams
     moved = {"v_min", "v_max", "n_atoms", "teacher_epsilon_max", "flush_denormal", "tune_allocator", "compile_target",
-             "compile_update", "vector_reward_epsilons", "vector_reward_names"}  # fmt: skip
+             "compile_update", "vector_reward_epsilons", "vector_reward_names", "bf16_target", "bf16_critic"}  # fmt: skip
     assert not params & moved
-    assert not set(inspect.signature(SACWithTeachers.__init__).parameters) & moved
+    assert not set(inspect.signature(SACWithTeachers.__init__).parameters) & (moved - {"bf16_critic"})
 
 
 def test_a_model_saved_with_the_former_compile_flags_loads_with_their_compile_mode():

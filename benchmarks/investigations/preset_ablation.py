@@ -30,8 +30,8 @@ VARIANTS = {
     "+encoded-critic": ({}, ENCODER),
     "+101-atoms": ({}, {"n_atoms": 101}),
     "+n-step-5": ({"n_steps": 5}, {}),
-    "+bf16": ({"bf16_target": True, "bf16_critic": True}, {}),
-    "all": ({"bf16_target": True, "bf16_critic": True}, {"n_atoms": 101, "normalize_observations": True, **ENCODER}),
+    "+bf16": ({"bf16": True}, {}),
+    "all": ({"bf16": True}, {"n_atoms": 101, "normalize_observations": True, **ENCODER}),
 }
 
 

@@ -34,7 +34,7 @@ def _on_sac_preset(**policy_kwargs: Any) -> dict[str, Any]:
 
 
 #: The critics' passes (the online critic's forward and backward, the target's over the B·N pairs) in bfloat16.
-_BF16_CRITICS = {"bf16_critic": True, "bf16_target": True}
+_BF16_CRITICS = {"bf16": True}
 
 #: The small-budget-simba-narrow preset's settings (humanoid run 46's), the base of the variants that change it.
 _NARROW = RETIRED_PRESETS["small-budget-simba-narrow"][0].kwargs
@@ -102,7 +102,7 @@ def run_variants() -> dict[str, dict[str, Any]]:
     lean_encoder = {"critic_encoder": {"width": 256, "blocks": 2, "expansion": 2}}
     return {
         "small-budget": {},
-        "small-budget-fp32": dict(bf16_target=False, bf16_critic=False, compile="none"),
+        "small-budget-fp32": dict(bf16=False, compile="none"),
         # cheaper variants (not the preset's, not measured for learning): fewer action samples, a narrower block
         "small-budget-n10": dict(n_action_samples=10),
         "small-budget-expansion2": dict(policy_kwargs=lean_encoder),
@@ -127,8 +127,8 @@ def run_variants() -> dict[str, dict[str, Any]]:
         "small-budget-sac": SAC_UPDATE_KWARGS,
         # the preset's bf16 forced on (its setting before "auto"; emulated, slow, on CPUs without native bf16),
         # forced off (compiled), and fp32 eager
-        "small-budget-sac-bf16": {**SAC_UPDATE_KWARGS, "bf16_target": True, "bf16_critic": True},
-        "small-budget-sac-fp32-compiled": {**SAC_UPDATE_KWARGS, "bf16_target": False, "bf16_critic": False},
-        "small-budget-sac-fp32": {**SAC_UPDATE_KWARGS, "bf16_target": False, "bf16_critic": False, "compile": "none"},
+        "small-budget-sac-bf16": {**SAC_UPDATE_KWARGS, "bf16": True},
+        "small-budget-sac-fp32-compiled": {**SAC_UPDATE_KWARGS, "bf16": False},
+        "small-budget-sac-fp32": {**SAC_UPDATE_KWARGS, "bf16": False, "compile": "none"},
         **SAC_PRESET_LEVERS,
     }

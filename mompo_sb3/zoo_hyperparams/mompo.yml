@@ -40,8 +40,7 @@ mompo/humanoid-stand-v0: &humanoid
   env_kwargs: {action_repeat: 2}
   learning_starts: 5000
   train_freq: 2
-  bf16_target: true
-  bf16_critic: true
+  bf16: true
   compile: update
   policy_kwargs: "dict(normalize_observations=True, atom_spacing='symlog', critic_encoder=dict(width=256, blocks=2, expansion=4), net_arch=dict(pi=[256, 256, 256], qf=[256]), n_atoms=101, v_min=0.0, v_max=200.0)"
 
