@@ -263,7 +263,7 @@ def test_humanoid_figures_build_their_agents_on_mompos_own_step(tmp_path):
     """Each humanoid figure's MOMPO trials build their agent (preset, shipped teachers, learned bounds within
     log N) on ``humanoid-teachers`` (the task in the E-step's fit, trust regions against the target policy), with the
     same update in the settings with and without teachers; the stand figure's hybrid row is labelled as such."""
-    from mompo_sb3.experiments.figures import HUMANOID_AGENT, HUMANOID_PRESET, HYBRID_PRESET
+    from mompo_sb3.experiments.figures import HUMANOID_AGENT, HUMANOID_PRESET, HUMANOID_TEACHER_AGENT, HYBRID_PRESET
     from mompo_sb3.experiments.trial import build_agent, make_env
 
     names = ("humanoid-stand-stand-teacher", "humanoid-walk-stand-teacher", "humanoid-walk-switching",
@@ -276,13 +276,16 @@ def test_humanoid_figures_build_their_agents_on_mompos_own_step(tmp_path):
             if hybrid:
                 assert setting.label.startswith("hybrid (SAC task step)") and name == "humanoid-stand-stand-teacher"
             else:
-                assert setting.preset == HUMANOID_PRESET and dict(setting.agent) == HUMANOID_AGENT, trial.variant
+                expected = {**HUMANOID_AGENT, **(HUMANOID_TEACHER_AGENT if setting.teachers else {})}
+                assert setting.preset == HUMANOID_PRESET and dict(setting.agent) == expected, trial.variant
             setting = dataclasses.replace(setting, agent={**setting.agent, "buffer_size": 1000})
             env = make_env(setting)
             model = build_agent(setting, 0, env, tmp_path)
             assert model.n_action_samples == 8 and model.policy.n_critics == 2, trial.variant
             assert (type(model).__name__ == "SACWithTeachers") is hybrid
             assert hybrid or (model.trust_region_policy, model.reparam_weight) == ("target", 1.0)
+            forms = {o.form for o in model.objectives if o.name in {spec.name for spec in setting.teachers}}
+            assert hybrid or not setting.teachers or forms == {"log_ratio"}, (trial.variant, forms)
             teacher_names = [o.name for o in model.objectives if o.name in {spec.name for spec in setting.teachers}]
             assert len(teacher_names) == len(setting.teachers), (trial.variant, [o.name for o in model.objectives])
             env.close()
