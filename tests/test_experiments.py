@@ -207,6 +207,14 @@ def test_cli_runs_one_setting_and_the_folder_still_describes_the_figure(tmp_path
     assert status == {"ok__s0": "done", "broken__s0": "not run"}
     assert cli_main(["run", "tiny", "--setting", "okk", "--no-ray", "--out", str(tmp_path)]) == 2
     assert "has no setting 'okk'" in capsys.readouterr().err
+    # --only-seed: that seed's trials only, into the same folder (as a second process beside the first would)
+    assert cli_main(["run", "tiny", "--setting", "ok", "--seeds", "2", "--only-seed", "1", "--no-ray",
+                     "--out", str(tmp_path)]) == 0  # fmt: skip
+    assert "1 of 4 trials" in capsys.readouterr().out
+    assert (root / "trials" / "ok__s1" / "result.json").is_file() and not (root / "trials" / "broken__s1").exists()
+    assert cli_main(["run", "tiny", "--seeds", "2", "--only-seed", "2", "--no-ray", "--out", str(tmp_path)]) == 2
+    assert "--only-seed 2: the sweep's seeds are [0, 1]" in capsys.readouterr().err
+    assert not (root / "trials" / "ok__s2").exists()
 
 
 def test_ray_tune_sweep_end_to_end_and_resume(tmp_path, monkeypatch):

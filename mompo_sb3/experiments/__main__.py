@@ -66,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("--setting", action="append", default=None, metavar="LABEL",
                            help="run only this setting's trials (its label, as `list` shows; repeatable); "
                            "the folder's tables and figures still cover the whole figure")  # fmt: skip
+            p.add_argument("--only-seed", type=int, action="append", default=None, metavar="SEED",
+                           help="run only this seed's trials (repeatable): e.g. one process per seed, side by side, "
+                           "into one folder")  # fmt: skip
     args = parser.parse_args(argv)
     try:
         if args.command == "list":
@@ -88,6 +91,12 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"no sweep of {figure.name!r} at scale {args.scale!r} in {root}: run it first")
         if args.command == "run":
             selected = trials if subset is None else prepare(args.figure, args.scale, settings=subset, **common)[0]
+            if args.only_seed is not None:
+                seeds = sorted({t.seed for t in trials})
+                bad = [s for s in args.only_seed if s not in seeds]
+                if bad:
+                    raise ConfigError(f"--only-seed {bad[0]}: the sweep's seeds are {seeds} (use --seeds for more)")
+                selected = [t for t in selected if t.seed in args.only_seed]
             print(f"{figure.name} ({args.scale}): {len(selected)} of {len(trials)} trials -> {root}", flush=True)
             if args.no_ray:
                 run_serial(selected, root, threads=args.threads)
