@@ -195,8 +195,8 @@ class MOMPO(OffPolicyAlgorithm):
         are small (docs/benchmarks.md). The effective settings are ``model.bf16_target`` and ``model.bf16_critic``,
         the requests ``model.bf16_target_request`` and ``model.bf16_critic_request``.
     :param compile: what ``torch.compile`` compiles (falls back to eager with a warning if compilation fails):
-        ``"target"`` (default) the ``bf16_target`` evaluation alone (fuses the activations between the bf16
-        products; some seconds at the first update; nothing without ``bf16_target``); ``"update"`` the whole
+        ``"target"`` (default) the bf16 target pass alone (fuses the activations between the bf16 products;
+        some seconds at the first update; nothing unless ``bf16`` runs the target in bf16); ``"update"`` the whole
         update: the target pass, the online critic and policy passes, the E-step, the M-step and the losses,
         with their backward (one fused graph instead of hundreds of small ops; ~5-15 s of compilation at the
         first update on 2 CPU cores; the per-state bisection of learned teacher bounds stays eager);

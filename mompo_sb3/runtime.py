@@ -28,7 +28,7 @@ import torch as th
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 
-#: The three speed options of :class:`~mompo_sb3.MOMPO` together (docs/benchmarks.md): bf16 where the
+#: The speed options of :class:`~mompo_sb3.MOMPO` together (docs/benchmarks.md): bf16 where the
 #: device computes it natively (``"auto"``: :func:`native_bf16`), fp32 elsewhere, and the compiled update.
 FAST_OPTIONS = {"bf16": "auto", "compile": "update"}
 #: Named steps from the paper's fp32 update to the fast one, as the benchmarks compare them (bf16 forced on).
