@@ -487,7 +487,7 @@ class AutocastCritic:
 
 def low_precision_critic(critic: DistributionalCritic | EncodedCritic | CriticEnsemble, torso: str,
                          dtype: th.dtype = th.bfloat16, compile: bool = False) -> LowPrecisionCritic | AutocastCritic:  # fmt: skip
-    """The low-precision evaluation of ``critic`` over N actions per state that ``MOMPO(bf16_target=True)`` uses: the
+    """The low-precision evaluation of ``critic`` over N actions per state that ``MOMPO(bf16="target")`` uses: the
     fused :class:`LowPrecisionCritic` for an MLP critic with the paper's LayerNorm torso (``torso="layernorm"``),
     :class:`AutocastCritic` for the others (encoded critics, ensembles, ReLU torsos)."""
     if isinstance(critic, (EncodedCritic, CriticEnsemble)) or torso != "layernorm":

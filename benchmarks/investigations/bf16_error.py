@@ -2,10 +2,10 @@
 
 On a saved MOMPO model and a replay buffer (a training run's checkpoint), the target critic evaluates a batch of
 next observations with ``--samples`` actions each from the policy (the bootstrap's pairs), once in fp32 and once as
-``bf16_target=True`` evaluates it (``mompo_sb3.policies.low_precision_critic``, eager). It prints the mean
+``bf16="target"`` evaluates it (``mompo_sb3.policies.low_precision_critic``, eager). It prints the mean
 |bf16 - fp32| of Q against two scales of the same batch: the spread of Q over the sampled actions (what the E-step
 and the policy step compare) and the mean reward (what the bootstrapped target adds to it); and the cosine between
-the online critic's dQ/da at the policy's samples in fp32 and under bf16 autocast (``bf16_critic=True``: the pathwise
+the online critic's dQ/da at the policy's samples in fp32 and under bf16 autocast (``bf16="critic"``: the pathwise
 policy step's direction). Written for humanoid runs 67-68 (the e2 and narrow presets with bf16 critics, seed 0, at
 the reward floor to 400k control steps where the fp32 runs 66 and 69 had left it at 200k):
 
